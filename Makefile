@@ -1,0 +1,62 @@
+# mrbench: one-command set-up, tests, tables, UI.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PROFILE ?= quick
+DATA ?= sim
+DATA_ROOT ?=
+PYTEST_ARGS ?=
+
+.PHONY: install test tables report ui server bench clean browser
+
+$(STAMP): pyproject.toml requirements.lock
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	# The exact CPU torch first: a looser pin would pull a multi-GB CUDA build.
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -c requirements.lock -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+# Debian's Chromium for the browser test (never a downloaded browser).
+browser:
+	@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null)
+
+test: $(STAMP) browser
+	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+clean:
+	rm -rf $(VENV) .pytest_cache
+
+# The paper's six tables: sweeps (finished grid points are skipped), then the report.
+#   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed
+tables: $(STAMP)
+	$(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(OVERRIDES)
+
+# Compile reports/ from the MLflow store alone (any MLFLOW_TRACKING_URI), running nothing.
+report: $(STAMP)
+	$(PY) -m mrbench.report
+
+bench: $(STAMP)
+	$(PY) -m mrbench.bench
+
+# Browsing and sharing the MLflow store (mrbench/ui.py). Both print the runs-view URL.
+#   make ui     [PORT=5000] [STORE=sqlite:///...|postgresql://...] [ARTIFACTS=/path|s3://...]
+#   make server [same] [HOST=0.0.0.0 for workers on other machines] [WORKERS=4]
+# STORE/ARTIFACTS empty: the project's mlruns/mlflow.db and mlruns/artifacts.
+PORT ?= 5000
+STORE ?=
+ARTIFACTS ?=
+HOST ?= 127.0.0.1
+WORKERS ?=
+UI_ARGS = --port $(PORT) $(if $(STORE),--store '$(STORE)') $(if $(ARTIFACTS),--artifacts '$(ARTIFACTS)') $(if $(WORKERS),--workers $(WORKERS))
+
+ui: $(STAMP)
+	$(PY) -m mrbench.ui ui $(UI_ARGS)
+
+# Workers then log to it with: export MLFLOW_TRACKING_URI=http://<this host>:$(PORT)
+server: $(STAMP)
+	$(PY) -m mrbench.ui server --host $(HOST) $(UI_ARGS)

@@ -1,0 +1,32 @@
+# mrbench: one grid point = data x modality set x model x protocol x labeled fraction.
+# Every scalar below can be set on the command line, e.g. `python -m mrbench labeled_pct=4`.
+defaults:
+  - mrbench_schema
+  - data: sim
+  - modality: force_temperature
+  - model: gan
+  - protocol: kfold
+  - profile: paper
+  - _self_
+
+seed: 0                     # folds, labeled selection and model initialisation
+labeled_pct: 100            # percent of each material's training touches that keep their label
+unlabeled_per_class: null   # table 6: unlabeled pool size per material (null: whole training fold)
+ft_seconds: 4.0             # force/temperature window after contact
+mic_seconds: 0.2            # microphone window centred on contact
+table: null                 # which paper table a sweep fills (set by experiment/tableN)
+force: false                # rerun even if the store holds a finished run with the same key
+device: auto                # cpu | cuda | auto, for models that take it
+experiment_name: mrbench    # MLflow experiment
+cache_dir: .cache/mrbench   # feature cache (keyed by data fingerprint, windows and modality set)
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  job:
+    chdir: false
+  callbacks:
+    store:
+      _target_: mrbench.tracking.StoreCallback

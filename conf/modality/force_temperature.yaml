@@ -1,0 +1,2 @@
+# Modality set; features are concatenated in the paper's order (mrbench.features.MODALITIES).
+name: force_temperature

@@ -1,0 +1,8 @@
+# @package _global_
+# The paper's protocol exactly: every fold, the models' own defaults (100 epochs).
+profile:
+  name: paper
+  max_folds:
+    kfold6: null
+    loo: null
+  estimator_params: {}

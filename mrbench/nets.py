@@ -1,0 +1,353 @@
+"""The paper's generator and discriminator, written once for the GAN and the MLP baseline.
+
+Every layer carries a leading *model axis*: a weight is ``[M, in, out]`` and an activation
+``[M, batch, features]``, so ``M = 1`` is one network and ``M = 6`` (or 72) is every fold of a
+grid point trained as one batched computation (``torch.baddbmm``). Models on the axis never mix:
+each has its own weights, batch statistics and noise, and Adam is element-wise, so training M
+stacked models is exactly training M models side by side.
+
+Defaults follow PROTOCOL.md (Keras 2.0.9 in the original): Glorot-uniform weights, zero biases,
+Gaussian noise only while training.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils import check_random_state
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
+from torch import nn
+
+__all__ = [
+    "StackedLinear",
+    "StackedBatchNorm",
+    "GaussianNoise",
+    "Discriminator",
+    "Generator",
+    "resolve_device",
+    "autocast",
+    "fused_adam_supported",
+    "NetClassifierBase",
+    "UNLABELED",
+    "EXCLUDED",
+    "marker_mask",
+]
+
+
+class StackedLinear(nn.Module):
+    """``M`` independent dense layers applied as one ``baddbmm``: ``[M, B, in] -> [M, B, out]``."""
+
+    def __init__(self, n_models: int, in_features: int, out_features: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(n_models, in_features, out_features))
+        self.bias = nn.Parameter(torch.zeros(n_models, 1, out_features))
+
+    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
+        """Keras' Glorot-uniform: U(-a, a), a = sqrt(6 / (fan_in + fan_out)); zero bias."""
+        fan_in, fan_out = self.weight.shape[1], self.weight.shape[2]
+        limit = math.sqrt(6.0 / (fan_in + fan_out))
+        with torch.no_grad():
+            self.weight.uniform_(-limit, limit, generator=generator)
+            self.bias.zero_()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class StackedBatchNorm(nn.Module):
+    """Batch normalisation over the batch axis, separately for each model on the model axis.
+
+    ``momentum`` is torch's convention (weight of the new batch); Keras' 0.9 is torch's 0.1.
+    Statistics are computed in float32 even under bfloat16 autocast (a 50-row mean in bf16 is
+    too coarse to normalise with).
+    """
+
+    def __init__(self, n_models: int, n_features: int, eps: float = 2e-5, momentum: float = 0.1):
+        super().__init__()
+        self.eps, self.momentum = eps, momentum
+        self.weight = nn.Parameter(torch.ones(n_models, 1, n_features))
+        self.bias = nn.Parameter(torch.zeros(n_models, 1, n_features))
+        self.register_buffer("running_mean", torch.zeros(n_models, 1, n_features))
+        self.register_buffer("running_var", torch.ones(n_models, 1, n_features))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = x.float()
+        if self.training:
+            var, mean = torch.var_mean(x, dim=1, keepdim=True, correction=0)
+            with torch.no_grad():
+                n = x.shape[1]
+                unbiased = var * (n / max(n - 1, 1))
+                self.running_mean.lerp_(mean, self.momentum)
+                self.running_var.lerp_(unbiased, self.momentum)
+        else:
+            mean, var = self.running_mean, self.running_var
+        return (x - mean) * torch.rsqrt(var + self.eps) * self.weight + self.bias
+
+
+class GaussianNoise(nn.Module):
+    """Additive N(0, std^2) noise while training, identity at inference (Keras GaussianNoise).
+
+    The noise is drawn in float32 (``torch.randn`` in bf16 is ~2x slower on CPU) from an
+    explicit generator so that a seeded run is reproducible.
+    """
+
+    def __init__(self, std: float):
+        super().__init__()
+        self.std = float(std)
+
+    def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        if not self.training or self.std == 0.0:
+            return x
+        noise = torch.randn(x.shape, generator=generator, device=x.device, dtype=torch.float32)
+        return torch.add(x, noise, alpha=self.std)
+
+
+def _reset_all(module: nn.Module, generator: torch.Generator | None) -> None:
+    for layer in module.modules():
+        if isinstance(layer, StackedLinear):
+            layer.reset_parameters(generator)
+
+
+class Discriminator(nn.Module):
+    """Input noise -> dense ReLU layers (noise after all but the last) -> K linear logits.
+
+    Paper defaults: noise std 0.3 on the input, hidden 1000-500-250-250-250 with ReLU, noise
+    std 0.5 after each of the first four hidden layers, K = 6 logits. ``forward`` returns the
+    logits and the last hidden layer (the features the GAN's generator matches).
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        n_classes: int,
+        *,
+        n_models: int = 1,
+        hidden: Sequence[int] = (1000, 500, 250, 250, 250),
+        input_noise_std: float = 0.3,
+        hidden_noise_std: float = 0.5,
+        generator: torch.Generator | None = None,
+    ):
+        super().__init__()
+        widths = [int(n_features), *map(int, hidden)]
+        if len(widths) < 2:
+            raise ValueError("Discriminator needs at least one hidden layer; got hidden=().")
+        self.input_noise = GaussianNoise(input_noise_std)
+        self.hidden = nn.ModuleList(
+            StackedLinear(n_models, a, b) for a, b in zip(widths[:-1], widths[1:])
+        )
+        # Noise after every hidden layer but the last: that one is the feature layer.
+        self.hidden_noise = nn.ModuleList(
+            GaussianNoise(hidden_noise_std) for _ in range(len(self.hidden) - 1)
+        )
+        self.out = StackedLinear(n_models, widths[-1], int(n_classes))
+        _reset_all(self, generator)
+
+    def forward(
+        self,
+        x: torch.Tensor,
+        generator: torch.Generator | None = None,
+        feature_layer: int = -1,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``x [M, B, d] -> (logits [M, B, K], hidden layer `feature_layer` [M, B, H])``.
+
+        The returned features are the layer's ReLU output, before any noise added after it
+        (the paper matches the last hidden layer, which has no noise after it).
+        """
+        last = len(self.hidden) - 1
+        wanted = feature_layer % len(self.hidden)
+        h = self.input_noise(x, generator)
+        features = h
+        for i, layer in enumerate(self.hidden):
+            h = F.relu(layer(h))
+            if i == wanted:
+                features = h
+            if i < last:
+                h = self.hidden_noise[i](h, generator)
+        return self.out(h), features
+
+
+class Generator(nn.Module):
+    """Noise -> dense softplus (-> batch norm after the first) -> ... -> linear to the features.
+
+    Paper defaults: 100-d N(0, 1) noise -> 500 softplus -> batch norm (eps 2e-5, Keras momentum
+    0.9) -> 500 softplus -> dense to the feature size, linear.
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        *,
+        n_models: int = 1,
+        noise_dim: int = 100,
+        hidden: Sequence[int] = (500, 500),
+        bn_eps: float = 2e-5,
+        bn_momentum: float = 0.1,
+        generator: torch.Generator | None = None,
+    ):
+        super().__init__()
+        widths = [int(noise_dim), *map(int, hidden)]
+        self.noise_dim = int(noise_dim)
+        self.hidden = nn.ModuleList(
+            StackedLinear(n_models, a, b) for a, b in zip(widths[:-1], widths[1:])
+        )
+        self.norm = (
+            StackedBatchNorm(n_models, widths[1], eps=bn_eps, momentum=bn_momentum)
+            if len(self.hidden) > 0
+            else None
+        )
+        self.out = StackedLinear(n_models, widths[-1], int(n_features))
+        _reset_all(self, generator)
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        h = z
+        for i, layer in enumerate(self.hidden):
+            h = F.softplus(layer(h))
+            if i == 0:
+                h = self.norm(h)
+        return self.out(h)
+
+
+def resolve_device(device: str) -> torch.device:
+    """'cpu' | 'cuda' | 'cuda:N' | 'auto' (CUDA when available) -> torch.device, with a clear error."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            f"device={device!r} but no CUDA device is available here; use device='cpu' or 'auto'."
+        )
+    if dev.type not in ("cpu", "cuda"):
+        raise ValueError(f"device must be 'cpu', 'cuda' or 'auto'; got {device!r}.")
+    return dev
+
+
+_PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
+
+
+def autocast(device: torch.device, precision: str):
+    """Context for the forward pass: nothing for float32, bf16 autocast for 'bfloat16'."""
+    if precision not in _PRECISIONS:
+        raise ValueError(f"precision must be one of {sorted(_PRECISIONS)}; got {precision!r}.")
+    dtype = _PRECISIONS[precision]
+    if dtype is None:
+        return contextlib.nullcontext()
+    return torch.autocast(device_type=device.type, dtype=dtype)
+
+
+def fused_adam_supported(device: torch.device) -> bool:
+    """Fused Adam is 25-30 % faster on CPU (CPU_PERF.md) and exists on CPU and CUDA in torch >= 2.4."""
+    return device.type in ("cpu", "cuda")
+
+
+# ---------------------------------------------------------------------------------------------
+# scikit-learn plumbing both estimators share: label handling, validation, inference.
+# ---------------------------------------------------------------------------------------------
+
+UNLABELED = -1
+"""scikit-learn's semi-supervised marker: a row whose label is unknown."""
+
+EXCLUDED = -2
+"""mrbench's marker for a training row outside an explicit unlabeled pool (paper's table 6).
+
+It counts toward the epoch length (floor(n_rows / batch) iterations, as in the original code,
+where a table-6 epoch stays 120 iterations whatever the pool size) but is never used as data
+when ``unlabeled_pool='marked'``. With ``unlabeled_pool='all'`` it is read like -1.
+"""
+
+
+def marker_mask(y: np.ndarray, marker: int) -> np.ndarray:
+    """Boolean mask of ``y == marker`` that also works for string/object label arrays."""
+    if y.dtype.kind in "iuf":
+        return y == marker
+    if y.dtype.kind == "O":
+        return np.fromiter((v is not None and not isinstance(v, str) and v == marker for v in y),
+                           dtype=bool, count=len(y))
+    return np.zeros(len(y), dtype=bool)
+
+
+class NetClassifierBase(ClassifierMixin, BaseEstimator):
+    """What the GAN and the MLP share: input checks, label encoding, batched inference.
+
+    Subclasses set ``discriminator_``, ``device_`` and ``classes_`` in ``fit`` and declare the
+    parameters ``device``, ``precision`` and ``random_state``.
+    """
+
+    _predict_chunk = 4096
+
+    def _validate_fit_data(self, X, y):
+        """-> (X float32, y, labeled mask, encoded labels of the labeled rows); clear errors."""
+        X, y = validate_data(self, X, y, dtype=np.float32, ensure_min_samples=1)
+        unmarked = ~(marker_mask(y, UNLABELED) | marker_mask(y, EXCLUDED))
+        if not unmarked.any():
+            raise ValueError(
+                f"{type(self).__name__} needs labeled rows, but every y is -1 (unlabeled) or -2 "
+                "(excluded): give at least two labeled rows of different classes."
+            )
+        y_lab = y[unmarked]
+        check_classification_targets(y_lab)
+        classes, y_enc = np.unique(y_lab, return_inverse=True)
+        if len(classes) < 2:
+            raise ValueError(
+                f"{type(self).__name__} needs at least 2 classes among the labeled rows; got 1 "
+                f"class ({classes[0]!r}). Label rows of another class too."
+            )
+        self.classes_ = classes
+        return X, y, unmarked, y_enc.astype(np.int64)
+
+    def _encode_eval(self, eval_set):
+        """(X_test, y_test) -> (float32 X, int64 codes with -1 for labels never seen in fit)."""
+        if eval_set is None:
+            return None
+        try:
+            X_e, y_e = eval_set
+        except (TypeError, ValueError):
+            raise ValueError("eval_set must be a pair (X_test, y_test).") from None
+        X_e = validate_data(self, X_e, dtype=np.float32, reset=False)
+        y_e = np.asarray(y_e).ravel()
+        if len(y_e) != len(X_e):
+            raise ValueError(f"eval_set has {len(X_e)} rows in X but {len(y_e)} labels.")
+        codes = np.searchsorted(self.classes_, y_e).clip(0, len(self.classes_) - 1)
+        codes = np.where(self.classes_[codes] == y_e, codes, -1)
+        return X_e, codes.astype(np.int64)
+
+    def _logits(self, X: np.ndarray | torch.Tensor, models: torch.Tensor | None = None) -> torch.Tensor:
+        """Inference logits ``[M, n, K]`` (no noise), in chunks, float32, on the fitted device."""
+        disc = self.discriminator_
+        was_training = disc.training
+        disc.eval()
+        try:
+            Xt = torch.as_tensor(X, dtype=torch.float32, device=self.device_)
+            outs = []
+            with torch.no_grad(), autocast(self.device_, self.precision):
+                for start in range(0, Xt.shape[0], self._predict_chunk):
+                    chunk = Xt[start : start + self._predict_chunk]
+                    batch = chunk.unsqueeze(0).expand(disc.out.weight.shape[0], -1, -1)
+                    outs.append(disc(batch)[0].float())
+            return torch.cat(outs, dim=1) if outs else torch.zeros(
+                disc.out.weight.shape[0], 0, len(self.classes_), device=self.device_)
+        finally:
+            disc.train(was_training)
+
+    def predict_proba(self, X) -> np.ndarray:
+        """Softmax over the K class logits (for the GAN: p(class | x, x is real))."""
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float32, reset=False)
+        return torch.softmax(self._logits(X)[0], dim=-1).cpu().double().numpy()
+
+    def predict(self, X) -> np.ndarray:
+        """Argmax over the K logits, as the paper scores accuracy."""
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float32, reset=False)
+        return self.classes_[self._logits(X)[0].argmax(-1).cpu().numpy()]
+
+    def _seeds(self) -> tuple[int, int]:
+        """Two seeds from ``random_state``: one for weight init (CPU), one for training noise."""
+        rs = check_random_state(self.random_state)
+        return int(rs.randint(0, 2**31 - 1)), int(rs.randint(0, 2**31 - 1))

@@ -1,0 +1,73 @@
+"""Progress for long work: grid point n/N, fold k/K and an epoch bar with an ETA.
+
+On a terminal the epoch bar redraws in place; when output is a log (CI, SLURM), it prints a
+few plain lines per fold instead, so logs stay readable.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+
+def _fmt(seconds: float) -> str:
+    seconds = max(0, int(seconds))
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class Progress:
+    """Prints where a grid point is; `epoch_callback` plugs into the neural models' fit."""
+
+    def __init__(self, label: str, n_folds: int, stream=None, interactive: bool | None = None):
+        self.label = label
+        self.n_folds = n_folds
+        self.stream = stream or sys.stderr
+        self.interactive = self.stream.isatty() if interactive is None else interactive
+        self.fold = 0
+        self.t0 = time.perf_counter()
+        self._fold_t0 = self.t0
+        self._last_line = 0.0
+        num = os.environ.get("MRBENCH_GRID_NUM")
+        total = os.environ.get("MRBENCH_GRID_TOTAL")
+        self.prefix = f"[grid {int(num) + 1}/{total}] " if num is not None and total else ""
+
+    def _write(self, text: str, end: str = "\n") -> None:
+        self.stream.write(text + end)
+        self.stream.flush()
+
+    def start(self) -> None:
+        self._write(f"{self.prefix}{self.label}: {self.n_folds} fold(s)")
+
+    def start_fold(self, k: int) -> None:
+        self.fold = k
+        self._fold_t0 = time.perf_counter()
+
+    def epoch_callback(self, epoch: int, n_epochs: int, logs: dict | None = None) -> None:
+        """Called by a model after each epoch (1-based `epoch`)."""
+        now = time.perf_counter()
+        done_folds = self.fold + epoch / n_epochs
+        elapsed = now - self.t0
+        eta = elapsed / done_folds * (self.n_folds - done_folds) if done_folds else 0.0
+        width = 24
+        filled = int(width * epoch / n_epochs)
+        extra = ""
+        if logs:
+            extra = " " + " ".join(f"{k}={v:.3g}" for k, v in logs.items() if isinstance(v, float))
+        line = (f"{self.prefix}fold {self.fold + 1}/{self.n_folds} epoch {epoch}/{n_epochs} "
+                f"[{'#' * filled}{'.' * (width - filled)}] ETA {_fmt(eta)}{extra}")
+        if self.interactive:
+            self._write("\r" + line[:150].ljust(150), end="")
+            if epoch == n_epochs:
+                self._write("")
+        elif epoch == n_epochs or now - self._last_line > 30:
+            self._last_line = now
+            self._write(line)
+
+    def end_fold(self, accuracy: float) -> None:
+        now = time.perf_counter()
+        done = self.fold + 1
+        eta = (now - self.t0) / done * (self.n_folds - done)
+        self._write(f"{self.prefix}fold {done}/{self.n_folds} accuracy {100 * accuracy:.1f} % "
+                    f"({now - self._fold_t0:.1f} s, ETA {_fmt(eta)})")

@@ -1,0 +1,60 @@
+"""What produced a number: code version, git commit, package versions, device.
+
+`code_version` hashes the source that computes results (not the report or the CLI glue), so a
+cached result is reused exactly as long as the code that made it is unchanged.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.metadata
+import platform
+import subprocess
+from pathlib import Path
+
+_ROOT = Path(__file__).resolve().parent.parent
+_RESULT_CODE = ("mrbench", "baselines")
+_NOT_RESULT_CODE = ("report", "progress.py", "__main__.py", "ui")
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    h = hashlib.sha256()
+    for pkg in _RESULT_CODE:
+        for path in sorted((_ROOT / pkg).rglob("*.py")):
+            rel = path.relative_to(_ROOT).as_posix()
+            if any(part in rel for part in _NOT_RESULT_CODE):
+                continue
+            h.update(rel.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_ROOT, capture_output=True, text=True, timeout=5)
+        commit = out.stdout.strip() or "unknown"
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=_ROOT,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return commit + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in ("mrbench", "torch", "scikit-learn", "numpy", "librosa", "mlflow", "hydra-core"):
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def device_description(device: str = "auto") -> str:
+    import torch
+
+    if device in ("cuda", "auto") and torch.cuda.is_available():
+        return f"cuda:{torch.cuda.get_device_name(0)}"
+    return f"cpu:{platform.processor() or platform.machine()} x{torch.get_num_threads()} threads"

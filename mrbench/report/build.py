@@ -1,0 +1,160 @@
+"""`compile_report`: the store -> the paper's tables, comparisons, verdicts and figures.
+
+Reads the MLflow store alone (it runs nothing), writes reports/ and logs the same files to
+MLflow as one run tagged `mrbench.run_kind=report`.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from mrbench import provenance, tracking
+from mrbench.report import collect, figures
+from mrbench.report.cells import build_cells
+from mrbench.report.compare import annotate, compare
+from mrbench.report.paper import layouts, load_paper, model_label, modality_short
+from mrbench.report.tables import Meta, document_latex, document_markdown, results_frame
+from mrbench.report.verdicts import verdicts
+
+log = logging.getLogger(__name__)
+PREFERRED_CONFUSION_MODALITY = "force_temperature_contact_mic"
+
+
+@dataclass
+class ReportPaths:
+    """Where the report went: files under `out` and the MLflow run that holds copies."""
+
+    out: Path
+    markdown: Path
+    latex: Path
+    results: Path
+    comparisons: Path
+    verdicts: Path
+    figures: list[Path] = field(default_factory=list)
+    run_id: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def files(self) -> list[Path]:
+        return [self.markdown, self.latex, self.results, self.comparisons, self.verdicts, *self.figures]
+
+
+def _label(c: pd.Series) -> str:
+    return f"{model_label(c['model'])} {modality_short(c['modality'])} {c['value']}%"
+
+
+def _per_object(store: collect.Store, cells: pd.DataFrame) -> pd.DataFrame:
+    """Per held-out object accuracy of every measured leave-one-object-out cell (from folds.csv)."""
+    parts = []
+    loo = cells[(cells["protocol"] == "loo") & (cells["n"] > 0)].drop_duplicates("run_id")
+    for _, c in loo.iterrows():
+        f = collect.read_csv_artifact(store, c["run_id"], "folds.csv", keep_default_na=False)
+        if f is None or "test_group" not in f:
+            continue
+        parts.append(pd.DataFrame({"run": _label(c), "object": f["test_group"].astype(str),
+                                   "accuracy": f["accuracy"].astype(float)}))
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["run", "object", "accuracy"])
+
+
+def _confusions(store: collect.Store, cells: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """For every (model, protocol): the measured labeled-fraction cell with the most labels,
+    preferring all three modalities."""
+    c = cells[(cells["axis"] == "labeled_pct") & (cells["n"] > 0)].copy()
+    if c.empty:
+        return []
+    c["_pref"] = c["modality"] != PREFERRED_CONFUSION_MODALITY
+    c["_x"] = -c["value"].astype(float)
+    picks = c.sort_values(["_pref", "_x"]).drop_duplicates(["model", "protocol"]).sort_values(["protocol", "model"])
+    out = []
+    for _, p in picks.iterrows():
+        cm = collect.read_csv_artifact(store, p["run_id"], "confusion.csv", index_col=0)
+        if cm is not None:
+            out.append((f"{_label(p)} ({p['protocol']})", cm))
+    return out
+
+
+def _figures(store, cells, folder: Path, source: str, profile: str) -> list[Path]:
+    made = {
+        "accuracy_vs_labeled_kfold6": figures.labeled_fraction(cells, "kfold6", source, profile),
+        "accuracy_vs_labeled_loo": figures.labeled_fraction(cells, "loo", source, profile),
+        "accuracy_vs_duration": figures.durations(cells, source, profile),
+        "accuracy_vs_unlabeled": figures.unlabeled_pool(cells, source, profile),
+        "loo_per_object": figures.loo_objects(_per_object(store, cells), source, profile),
+        "confusion_matrices": figures.confusions(_confusions(store, cells), source, profile),
+    }
+    paths = []
+    for name, fig in made.items():
+        if fig is not None:
+            paths += figures.save(fig, folder, name)
+    return paths
+
+
+def _log_run(store: collect.Store, paths: ReportPaths, meta: Meta, n_runs: int) -> str:
+    c = store.client
+    run = c.create_run(store.experiment_id, run_name=f"report {meta.profile} {meta.source}", tags={
+        tracking.RUN_KIND_TAG: "report", "profile": meta.profile, "data.source": meta.source,
+        "git.commit": provenance.git_commit(), "report.run_commits": meta.commit_text,
+        "report.grid_runs": str(n_runs)})
+    run_id = run.info.run_id
+    try:
+        for p in paths.files():
+            c.log_artifact(run_id, str(p), "figures" if p.parent.name == "figures" else None)
+    except Exception:
+        c.set_terminated(run_id, "FAILED")
+        raise
+    c.set_terminated(run_id, "FINISHED")
+    return run_id
+
+
+def compile_report(experiment: str = "mrbench", out: str | Path = "reports", profile: str | None = None,
+                   source: str | None = None, tracking_uri: str | None = None, log_to_mlflow: bool = True,
+                   reference: str = "gan") -> ReportPaths:
+    """Compile the report from the store alone and return where it was written.
+
+    `profile` / `source` pick the slice of the store (default: the one with the most finished
+    runs); `reference` is the model the others are tested against.
+    """
+    store = collect.open_store(experiment, tracking_uri)
+    runs, notes = collect.choose_slice(collect.grid_runs(store), profile, source)
+    prof, src = runs["profile"].iloc[0], runs["source"].iloc[0]
+    paper = load_paper()
+    lays = layouts(paper)
+    folds = functools.lru_cache(maxsize=None)(functools.partial(collect.fold_accuracies, store))
+
+    cells = build_cells(runs, lays, paper, folds)
+    cells["data_source"] = cells["data_source"].fillna(src)
+    cells["profile"] = cells["profile"].fillna(prof)
+    if not (cells["n"] > 0).any():
+        raise collect.ReportError(f"the {len(runs)} finished run(s) with profile={prof} source={src} in "
+                                  f"{store.uri} fill none of the paper's tables (no `tables` tag naming 1-6); "
+                                  f"{collect.FILL_HINT}")
+    several = cells[cells["runs_found"] > 1]
+    if len(several):
+        notes.append(f"{len(several)} cell(s) had several finished runs (e.g. rerun with force=true); the newest "
+                     "was used (its run id is in results.csv, `runs_found` counts them)")
+    comparisons = compare(runs, cells["run_id"].dropna(), folds, reference)
+    cells = annotate(cells, comparisons)
+    verdict = verdicts(cells, comparisons, runs, prof)
+
+    used = runs[runs["run_id"].isin(set(cells["run_id"].dropna()))]
+    meta = Meta(source=src, profile=prof, commits=sorted(set(used["git_commit"]) - {""}), uri=store.uri,
+                experiment=experiment, generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+                notes=notes)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = ReportPaths(out, out / "tables.md", out / "tables.tex", out / "results.csv", out / "comparisons.csv",
+                        out / "verdicts.csv", notes=notes)
+    paths.figures = _figures(store, cells, out / "figures", src, prof)
+    pngs = [p.relative_to(out).as_posix() for p in paths.figures if p.suffix == ".png"]
+    paths.markdown.write_text(document_markdown(cells, comparisons, verdict, lays, meta, pngs), encoding="utf-8")
+    paths.latex.write_text(document_latex(cells, lays, meta), encoding="utf-8")
+    results_frame(cells).to_csv(paths.results, index=False)
+    comparisons.to_csv(paths.comparisons, index=False)
+    verdict.to_csv(paths.verdicts, index=False)
+    if log_to_mlflow:
+        paths.run_id = _log_run(store, paths, meta, len(used))
+    return paths

@@ -1,0 +1,162 @@
+"""The report's figures (matplotlib, Agg): each saved as PNG and PDF under reports/figures/.
+
+Measured values are filled markers with std error bars; the paper's values are hollow
+markers of the same colour, so the two cannot be confused. Every title names the data.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, model_label, modality_label  # noqa: E402
+
+
+def data_title(source: str, profile: str) -> str:
+    what = "SIMULATED data, not the paper's" if source == "simulated" else f"{source} data"
+    return f"{what}; profile {profile}; hollow markers: the paper"
+
+
+def save(fig, folder: Path, name: str) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        p = folder / f"{name}.{ext}"
+        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
+        paths.append(p)
+    plt.close(fig)
+    return paths
+
+
+def _colors(models) -> dict[str, str]:
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return {m: cycle[i % len(cycle)] for i, m in enumerate(dict.fromkeys(models))}
+
+
+def _curves(ax, cells: pd.DataFrame, colors: dict, log_x: bool) -> None:
+    for model, g in cells.groupby("model", sort=False):
+        g = g.drop_duplicates(["value"]).assign(x=lambda d: d["value"].astype(float)).sort_values("x")
+        c = colors[model]
+        got = g[g["n"] > 0]
+        if len(got):
+            ax.errorbar(got["x"], got["mean"], yerr=got["std"].fillna(0), fmt="-o", color=c, ms=4, capsize=2,
+                        label=model_label(model))
+        ref = g[g["paper"].notna()]
+        if len(ref):
+            ax.plot(ref["x"], ref["paper"], linestyle=":", marker="o", mfc="none", color=c, ms=6,
+                    label=f"{model_label(model)} (paper)")
+    if log_x:
+        ax.set_xscale("log")
+    xs = sorted(cells["value"].astype(float).unique())
+    ax.set_xticks(xs, [f"{x:g}" for x in xs])
+    ax.minorticks_off()
+    ax.grid(alpha=0.3)
+
+
+def _panels(cells: pd.DataFrame, key: str, title, xlabel: str, log_x: bool, suptitle: str):
+    groups = list(dict.fromkeys(cells[key]))
+    ncols = min(4, len(groups))
+    nrows = int(np.ceil(len(groups) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.0 * nrows), squeeze=False, sharey=True)
+    colors = _colors(cells["model"])
+    for ax, grp in zip(axes.flat, groups):
+        _curves(ax, cells[cells[key] == grp], colors, log_x)
+        ax.set_title(title(grp), fontsize=9)
+        ax.set_xlabel(xlabel, fontsize=8)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("accuracy (%)")
+    handles, labels = {}, {}
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=min(6, len(handles)),
+               fontsize=8, bbox_to_anchor=(0.5, -0.02 - 0.03 * (len(handles) > 6)))
+    fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    return fig
+
+
+def labeled_fraction(cells: pd.DataFrame, protocol: str, source: str, profile: str):
+    c = cells[(cells["axis"] == "labeled_pct") & (cells["protocol"] == protocol)]
+    if c.empty:
+        return None
+    return _panels(c, "modality", modality_label, "labeled (%)", True,
+                   f"Accuracy vs labeled fraction, {PROTOCOL_LABELS.get(protocol, protocol)} "
+                   f"({data_title(source, profile)})")
+
+
+def durations(cells: pd.DataFrame, source: str, profile: str):
+    c = cells[cells["axis"].isin(["force_temperature_seconds", "contact_mic_seconds"])].copy()
+    if c.empty:
+        return None
+    c["panel"] = [f"{modality_label(m)}|{a}" for m, a in zip(c["modality"], c["axis"])]
+    return _panels(c, "panel", lambda p: f"{p.split('|')[0]} ({AXIS_LABELS[p.split('|')[1]]})", "seconds", True,
+                   f"Accuracy vs contact duration, fully labeled (table 5; {data_title(source, profile)})")
+
+
+def unlabeled_pool(cells: pd.DataFrame, source: str, profile: str):
+    c = cells[cells["axis"] == "unlabeled_per_class"].copy()
+    if c.empty:
+        return None
+    fig = _panels(c, "modality", modality_label, "unlabeled touches per material (symlog)", False,
+                  f"Accuracy vs unlabeled pool size, 40 labeled per material (table 6; {data_title(source, profile)})")
+    for ax in fig.axes:
+        if ax.get_visible() and ax.has_data():
+            ax.set_xscale("symlog", linthresh=40)
+    return fig
+
+
+def loo_objects(per_object: pd.DataFrame, source: str, profile: str):
+    """Heat map: held-out object (rows, grouped by material) x run (columns), accuracy in %."""
+    if per_object.empty:
+        return None
+    grid = per_object.pivot_table(index="object", columns="run", values="accuracy", aggfunc="mean", sort=False)
+    grid = grid.loc[sorted(grid.index)]
+    cols = list(dict.fromkeys(per_object["run"]))
+    grid = grid[cols]
+    fig, ax = plt.subplots(figsize=(1.0 + 0.45 * len(cols), 1.2 + 0.16 * len(grid)))
+    im = ax.imshow(100 * grid.to_numpy(), aspect="auto", cmap="RdYlGn", vmin=0, vmax=100)
+    ax.set_yticks(range(len(grid)), grid.index, fontsize=6)
+    ax.set_xticks(range(len(cols)), cols, rotation=60, ha="right", fontsize=6)
+    materials = [o.split("_")[0] for o in grid.index]
+    for i in range(1, len(materials)):
+        if materials[i] != materials[i - 1]:
+            ax.axhline(i - 0.5, color="k", lw=0.6)
+    fig.colorbar(im, ax=ax, label="accuracy on the held-out object (%)", shrink=0.6)
+    ax.set_title(f"Leave-one-object-out: which objects fail\n({data_title(source, profile).split(';')[0]})",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def confusions(matrices: list[tuple[str, pd.DataFrame]], source: str, profile: str):
+    """Row-normalised confusion matrices (percent of each true material), one panel per run."""
+    if not matrices:
+        return None
+    ncols = min(3, len(matrices))
+    nrows = int(np.ceil(len(matrices) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.6 * nrows), squeeze=False)
+    for ax, (title, cm) in zip(axes.flat, matrices):
+        m = cm.to_numpy(dtype=float)
+        pct = 100 * m / np.maximum(m.sum(axis=1, keepdims=True), 1)
+        ax.imshow(pct, cmap="Blues", vmin=0, vmax=100)
+        for (i, j), v in np.ndenumerate(pct):
+            ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=6, color="white" if v > 60 else "black")
+        ax.set_xticks(range(len(cm.columns)), cm.columns, rotation=45, ha="right", fontsize=7)
+        ax.set_yticks(range(len(cm.index)), cm.index, fontsize=7)
+        ax.set_title(title, fontsize=8)
+        ax.set_xlabel("predicted", fontsize=7)
+        ax.set_ylabel("true", fontsize=7)
+    for ax in list(axes.flat)[len(matrices):]:
+        ax.set_visible(False)
+    fig.suptitle(f"Confusion matrices, % of each true material ({data_title(source, profile).split(';')[0]})",
+                 fontsize=10)
+    fig.tight_layout()
+    return fig

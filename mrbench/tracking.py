@@ -1,0 +1,249 @@
+"""MLflow tracking: the store is both the record of every result and the cache of finished work.
+
+Designed around three MLflow 3.x traps seen on this machine:
+- two processes creating a fresh SQLite store at once corrupt it -> the store is initialised
+  once, under a file lock, before any worker starts (`StoreCallback`, `init_store`);
+- workers racing to create an experiment can land runs in "Default" -> the experiment is
+  created up front and its id handed to workers (`MRBENCH_EXPERIMENT_ID`), runs are created
+  with an explicit experiment id;
+- `metrics.*` in `search_runs` is only the last value -> per-fold accuracies are logged with a
+  step and read back with `get_metric_history`, and also written as `folds.csv`.
+We use `MlflowClient` throughout (no fluent global run state), which also keeps MLflow from
+printing a run URL per run into the log.
+"""
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any, Iterable
+
+from mlflow.entities import Metric, Param, RunStatus, RunTag, ViewType
+from mlflow.tracking import MlflowClient
+from omegaconf import DictConfig, OmegaConf
+
+from hydra.experimental.callback import Callback
+
+RUN_KIND_TAG = "mrbench.run_kind"
+KEY_TAG = "mrbench.key"
+ERROR_TAG = "mrbench.error"
+HOST_TAG = "mrbench.host"
+PID_TAG = "mrbench.pid"
+EXPERIMENT_ENV = "MRBENCH_EXPERIMENT_ID"
+GRID_TOTAL_ENV = "MRBENCH_GRID_TOTAL"
+
+
+def project_home() -> Path:
+    """The project folder that holds the default store (MRBENCH_HOME, else the working directory)."""
+    return Path(os.environ.get("MRBENCH_HOME", os.getcwd())).resolve()
+
+
+def default_store() -> tuple[str, str]:
+    """The embedded store: SQLite in the project folder with the artifacts beside it."""
+    root = project_home() / "mlruns"
+    return f"sqlite:///{root / 'mlflow.db'}", (root / "artifacts").as_uri()
+
+
+def tracking_uri() -> str:
+    """MLFLOW_TRACKING_URI when set (a server, another database), else the embedded store."""
+    return os.environ.get("MLFLOW_TRACKING_URI") or default_store()[0]
+
+
+def client() -> MlflowClient:
+    return MlflowClient(tracking_uri=tracking_uri())
+
+
+@contextlib.contextmanager
+def _store_lock():
+    """Serialise store creation between processes on one machine (SQLite stores only)."""
+    uri = tracking_uri()
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    db = Path(uri[len("sqlite:///"):])
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with open(db.parent / ".mrbench-init.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def init_store(experiment_name: str) -> str:
+    """Create the store (if new) and the experiment (if new); return the experiment id."""
+    with _store_lock():
+        c = client()
+        exp = c.get_experiment_by_name(experiment_name)
+        if exp is not None:
+            return exp.experiment_id
+        artifact_location = None
+        if not os.environ.get("MLFLOW_TRACKING_URI"):
+            artifact_location = default_store()[1]
+            artifact_location = f"{artifact_location}/{experiment_name}"
+        return c.create_experiment(experiment_name, artifact_location=artifact_location)
+
+
+def experiment_id(experiment_name: str) -> str:
+    """The id handed down by the launching process, else look it up (creating it if needed)."""
+    exp_id = os.environ.get(EXPERIMENT_ENV)
+    if exp_id:
+        exp = client().get_experiment(exp_id)
+        if exp.name == experiment_name:
+            return exp_id
+    return init_store(experiment_name)
+
+
+def grid_size(cfg: DictConfig) -> int:
+    """Number of jobs a multirun will launch: the product of its sweep axes."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    sweeps: dict[str, int] = {}
+    params = OmegaConf.select(cfg, "hydra.sweeper.params") or {}
+    for key, value in params.items():
+        sweeps[str(key)] = len(str(value).split(","))
+    overrides = list(OmegaConf.select(cfg, "hydra.overrides.task") or [])
+    for ov in OverridesParser.create().parse_overrides(overrides):
+        if ov.is_sweep_override():
+            sweeps[ov.get_key_element()] = len(list(ov.sweep_string_iterator()))
+    total = 1
+    for n in sweeps.values():
+        total *= n
+    return total
+
+
+class StoreCallback(Callback):
+    """Hydra callback run in the launching process: initialise the store and the experiment
+    once, before any job (local or remote worker) touches them."""
+
+    def _prepare(self, config: DictConfig) -> None:
+        exp_name = OmegaConf.select(config, "experiment_name") or "mrbench"
+        os.environ[EXPERIMENT_ENV] = init_store(exp_name)
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._prepare(config)
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._prepare(config)
+        os.environ[GRID_TOTAL_ENV] = str(grid_size(config))
+
+
+def flatten(d: dict, prefix: str = "") -> dict[str, str]:
+    """Nested config -> {'a.b': 'value'} with MLflow-safe string values."""
+    out: dict[str, str] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = str(v)[:6000]
+    return out
+
+
+def _chunks(items: list, n: int) -> Iterable[list]:
+    for i in range(0, len(items), n):
+        yield items[i : i + n]
+
+
+def log_params(run_id: str, params: dict[str, str]) -> None:
+    c = client()
+    for chunk in _chunks([Param(k, v) for k, v in params.items()], 100):
+        c.log_batch(run_id, params=chunk)
+
+
+def log_metrics(run_id: str, metrics: dict[str, float], step: int = 0) -> None:
+    now = int(time.time() * 1000)
+    ms = [Metric(k, float(v), now, step) for k, v in metrics.items() if v is not None]
+    for chunk in _chunks(ms, 1000):
+        client().log_batch(run_id, metrics=chunk)
+
+
+def log_curves(run_id: str, history: list[dict]) -> None:
+    """Per-epoch curves (losses, accuracies) with step = epoch."""
+    now = int(time.time() * 1000)
+    ms = []
+    for epoch, row in enumerate(history):
+        for k, v in row.items():
+            if k == "epoch" or v is None:
+                continue
+            try:
+                ms.append(Metric(f"curve.{k}", float(v), now, epoch))
+            except (TypeError, ValueError):
+                continue
+    for chunk in _chunks(ms, 1000):
+        client().log_batch(run_id, metrics=chunk)
+
+
+def start_run(exp_id: str, name: str, tags: dict[str, str], parent_id: str | None = None) -> str:
+    all_tags = dict(tags)
+    all_tags[HOST_TAG] = socket.gethostname()
+    all_tags[PID_TAG] = str(os.getpid())
+    if parent_id:
+        all_tags["mlflow.parentRunId"] = parent_id
+    run = client().create_run(exp_id, run_name=name, tags=all_tags)
+    return run.info.run_id
+
+
+def end_run(run_id: str, status: str = "FINISHED", error: str | None = None) -> None:
+    c = client()
+    if error:
+        c.set_tag(run_id, ERROR_TAG, error[:5000])
+    c.set_terminated(run_id, status=status)
+
+
+def find_runs(exp_id: str, key: str) -> list:
+    """Parent runs of one grid point key, newest first, whatever their status."""
+    return client().search_runs(
+        [exp_id],
+        filter_string=f"tags.`{KEY_TAG}` = '{key}'",
+        run_view_type=ViewType.ACTIVE_ONLY,
+        order_by=["attributes.start_time DESC"],
+        max_results=100,
+    )
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def is_orphaned(run) -> bool:
+    """A RUNNING run whose process on this host is gone (killed with SIGKILL, machine crash)."""
+    tags = run.data.tags
+    if tags.get(HOST_TAG) != socket.gethostname():
+        return False
+    try:
+        pid = int(tags.get(PID_TAG, "-1"))
+    except ValueError:
+        return False
+    return pid != os.getpid() and not _pid_alive(pid)
+
+
+def mark_killed(run, reason: str) -> None:
+    """Close a run that can no longer finish, and its open children, as KILLED."""
+    c = client()
+    children = c.search_runs(
+        [run.info.experiment_id],
+        filter_string=f"tags.`mlflow.parentRunId` = '{run.info.run_id}'",
+        run_view_type=ViewType.ACTIVE_ONLY,
+    )
+    for child in children:
+        if child.info.status == "RUNNING":
+            c.set_terminated(child.info.run_id, status="KILLED")
+    c.set_tag(run.info.run_id, ERROR_TAG, reason)
+    c.set_terminated(run.info.run_id, status="KILLED")
+
+
+__all__ = [
+    "RunStatus", "init_store", "experiment_id", "tracking_uri", "client", "StoreCallback",
+    "flatten", "log_params", "log_metrics", "log_curves", "start_run", "end_run", "find_runs",
+    "is_orphaned", "mark_killed", "grid_size",
+]

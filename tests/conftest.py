@@ -1,0 +1,58 @@
+"""Shared fixtures: an isolated MLflow store and feature cache per test, Hydra composition."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = ROOT / "conf"
+
+
+@pytest.fixture(scope="session")
+def empty_store_file(tmp_path_factory) -> Path:
+    """An initialised, empty SQLite store, made once: MLflow's schema migrations take ~7 s,
+    so each test copies this file instead of migrating a new database."""
+    from mlflow.tracking import MlflowClient
+
+    path = tmp_path_factory.mktemp("template") / "mlflow.db"
+    MlflowClient(f"sqlite:///{path}").search_experiments()
+    return path
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch, empty_store_file):
+    """A fresh SQLite MLflow store in tmp_path; returns its URI."""
+    (tmp_path / "mlruns").mkdir()
+    shutil.copy(empty_store_file, tmp_path / "mlruns" / "mlflow.db")
+    uri = f"sqlite:///{tmp_path}/mlruns/mlflow.db"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
+    monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+    return uri
+
+
+@pytest.fixture
+def make_cfg(tmp_path):
+    """Compose the project's config with overrides (the smoke profile unless told otherwise)."""
+    from mrbench.config import register
+
+    register()
+
+    def _make(*overrides: str, profile: str = "smoke"):
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            return compose("config", overrides=[f"profile={profile}", f"cache_dir={tmp_path}/cache", *overrides])
+
+    return _make
+
+
+@pytest.fixture
+def ui_home(tmp_path, monkeypatch):
+    """A project folder in tmp_path whose default store (mlruns/mlflow.db, mlruns/artifacts)
+    is what `make ui`/`make server` open; no MLFLOW_TRACKING_URI, as in a fresh shell."""
+    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+    return tmp_path

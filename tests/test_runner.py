@@ -1,0 +1,134 @@
+"""One grid point end to end on tiny simulated data: folds, fit/predict, MLflow, the cache."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mlflow.entities import ViewType
+from mlflow.tracking import MlflowClient
+
+import spy_models
+from mrbench import runner, tracking
+from mrbench.config import ConfigError
+
+
+def _parents(uri):
+    c = MlflowClient(uri)
+    exp = c.get_experiment_by_name("mrbench")
+    return c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL)
+
+
+def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
+    res = runner.run(make_cfg("model=svm"), model_name="svm")
+    assert res.status == "FINISHED" and not res.skipped and len(res.accuracies) == 2
+    c = MlflowClient(store)
+    run = c.get_run(res.run_id)
+    assert run.info.status == "FINISHED"
+    assert run.info.run_name == "svm force+temperature kfold6 100%"
+    tags = run.data.tags
+    assert tags["data.source"] == "simulated" and tags["model"] == "svm" and tags["profile"] == "smoke"
+    for t in ("data.fingerprint", "git.commit", "device", "versions.torch", "code.version"):
+        assert tags[t]
+    assert run.data.params["labeled_pct"] == "100.0" and run.data.params["modality.name"] == "force_temperature"
+    hist = c.get_metric_history(res.run_id, "fold_accuracy")
+    assert len(hist) == 2 and len({m.step for m in hist}) == 2
+    assert run.data.metrics["accuracy_mean"] == pytest.approx(np.mean(res.accuracies))
+    arts = {a.path for a in c.list_artifacts(res.run_id)}
+    assert {"config.yaml", "folds.csv", "predictions.csv", "confusion.csv", "confusion.png"} <= arts
+    children = c.search_runs([run.info.experiment_id], f"tags.`mlflow.parentRunId` = '{res.run_id}'")
+    assert len(children) == 2 and all(ch.info.status == "FINISHED" for ch in children)
+    assert all("accuracy" in ch.data.metrics for ch in children)
+
+
+def test_neural_model_logs_epoch_curves(store, make_cfg):
+    res = runner.run(make_cfg("model=mlp", "profile.estimator_params.epochs=3"), model_name="mlp")
+    c = MlflowClient(store)
+    exp = c.get_run(res.run_id).info.experiment_id
+    child = c.search_runs([exp], f"tags.`mlflow.parentRunId` = '{res.run_id}'")[0]
+    curves = [k for k in child.data.metrics if k.startswith("curve.")]
+    assert curves
+    assert len(c.get_metric_history(child.info.run_id, curves[0])) == 3
+
+
+def test_finished_point_is_skipped_and_force_reruns(store, make_cfg):
+    first = runner.run(make_cfg("model=svm"), model_name="svm")
+    again = runner.run(make_cfg("model=svm"), model_name="svm")
+    assert again.skipped and again.run_id == first.run_id and again.accuracies == first.accuracies
+    forced = runner.run(make_cfg("model=svm", "force=true"), model_name="svm")
+    assert not forced.skipped and forced.run_id != first.run_id
+    assert forced.accuracies == first.accuracies  # same config, same numbers
+    assert len(_parents(store)) == 2
+
+
+def test_other_seed_is_another_point(store, make_cfg):
+    a = runner.run(make_cfg("model=svm", "labeled_pct=50"), model_name="svm")
+    b = runner.run(make_cfg("model=svm", "labeled_pct=50", "seed=1"), model_name="svm")
+    assert not b.skipped and a.run_id != b.run_id
+
+
+@pytest.mark.parametrize("protocol", ["kfold", "loo"])
+def test_no_test_row_ever_reaches_fit(store, make_cfg, protocol):
+    spy_models.RECORD["fit"].clear()
+    spy_models.RECORD["predict"].clear()
+    runner.run(_spy_cfg(make_cfg, protocol), model_name="spy")
+    fits, preds = spy_models.RECORD["fit"], spy_models.RECORD["predict"]
+    assert len(fits) == len(preds) == 2
+    for (X_fit, _), X_test in zip(fits, preds):
+        fit_rows = {r.tobytes() for r in X_fit}
+        assert not any(r.tobytes() in fit_rows for r in X_test)
+
+
+def _spy_cfg(make_cfg, protocol):
+    from omegaconf import OmegaConf
+
+    cfg = make_cfg(f"protocol={protocol}", "labeled_pct=50")
+    OmegaConf.set_struct(cfg, False)
+    cfg.model = OmegaConf.create({"_target_": "spy_models.SpyClassifier"})
+    return cfg
+
+
+def test_failure_is_recorded_as_failed_with_the_reason(store, make_cfg):
+    from omegaconf import OmegaConf
+
+    cfg = make_cfg()
+    OmegaConf.set_struct(cfg, False)
+    cfg.model = OmegaConf.create({"_target_": "spy_models.ExplodingClassifier"})
+    with pytest.raises(FloatingPointError) as info:
+        runner.run(cfg, model_name="exploding")
+    result = info.value.mrbench_result
+    run = MlflowClient(store).get_run(result.run_id)
+    assert run.info.status == "FAILED"
+    assert "loss became nan at epoch 3" in run.data.tags[tracking.ERROR_TAG]
+    # A failed point is rerun next time, not served from the cache.
+    with pytest.raises(FloatingPointError):
+        runner.run(cfg, model_name="exploding")
+    assert len(_parents(store)) == 2
+
+
+def test_bad_model_target_is_a_config_error_before_any_run(store, make_cfg):
+    from omegaconf import OmegaConf
+
+    cfg = make_cfg()
+    OmegaConf.set_struct(cfg, False)
+    cfg.model = OmegaConf.create({"_target_": "collections.OrderedDict"})
+    with pytest.raises(ConfigError, match="not an estimator"):
+        runner.run(cfg, model_name="dict")
+    assert _parents(store) == []
+
+
+def test_table6_pool_larger_than_fold_is_refused_before_any_run(store, make_cfg):
+    from mrbench.protocols import ProtocolError
+
+    with pytest.raises(ProtocolError, match="unlabeled_per_class"):
+        runner.run(make_cfg("unlabeled_per_class=960", "labeled_pct=4"), model_name="gan")
+    assert _parents(store) == []
+
+
+def test_semi_supervised_models_get_unlabeled_rows_and_supervised_do_not(store, make_cfg):
+    spy_models.RECORD["fit"].clear()
+    runner.run(_spy_cfg(make_cfg, "kfold"), model_name="spy")
+    _, y_fit = spy_models.RECORD["fit"][0]
+    assert (y_fit == -1).any() and (y_fit != -1).any()
+    est = runner.build_estimator(make_cfg("model=svm").model, 0, {}, "cpu")
+    from baselines import is_semi_supervised
+
+    assert not is_semi_supervised(est)
