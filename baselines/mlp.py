@@ -15,8 +15,20 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from mrbench.gan import TrainingDivergedError, epoch_positions
-from mrbench.nets import Discriminator, NetClassifierBase, autocast, fused_adam_supported, resolve_device
+from sklearn.base import clone
+from sklearn.utils import check_array
+
+from mrbench.gan import TrainingDivergedError
+from mrbench.nets import (
+    Discriminator,
+    NetClassifierBase,
+    autocast,
+    epoch_positions,
+    eval_accuracy,
+    fused_adam_supported,
+    gather_rows,
+    resolve_device,
+)
 
 __all__ = ["MLPClassifier"]
 
@@ -79,25 +91,57 @@ class MLPClassifier(NetClassifierBase):
         self.precision = precision
         self.verbose = verbose
 
-    def fit(self, X, y, eval_set=None):
-        """Train on the labeled rows of (X, y); ``eval_set=(X, y)`` adds per-epoch test accuracy."""
+    def fit(self, X, y, eval_set=None, epoch_callback=None):
+        """Train on the labeled rows of (X, y); ``eval_set=(X, y)`` adds per-epoch test accuracy;
+        ``epoch_callback(epoch, n_epochs, logs)`` is called after each epoch (progress display)."""
+        self._check_params()
+        X, _, labeled, y_enc = self._validate_fit_data(X, y)
+        eval_data = self._encode_eval(eval_set)
+        device = resolve_device(self.device)
+        X_t = torch.as_tensor(X[labeled], device=device)
+        rows = torch.arange(len(X_t), device=device)[None]
+        evals = None
+        if eval_data is not None:
+            X_e = torch.as_tensor(eval_data[0], device=device)
+            evals = (X_e, torch.arange(len(X_e), device=device)[None],
+                     torch.as_tensor(eval_data[1], device=device)[None])
+        self.history_ = self._train(device, X_t, rows, torch.as_tensor(y_enc, device=device)[None],
+                                    evals, epoch_callback=epoch_callback)[0]
+        self.feature_mean_ = self.feature_scale_ = None  # the caller standardises (see fit_folds)
+        return self
+
+    def fit_folds(self, X, train_rows, y_train, eval_rows=None, y_eval=None, *,
+                  standardize=False) -> list[MLPClassifier]:
+        """One model per fold as one batched model from one shared copy of X (issue 7).
+
+        Same contract as ``mrbench.gan.GANClassifier.fit_folds``: equivalent to ``fit`` per fold
+        on ``X[train_rows[f]], y_train[f]`` (identical for a single fold, in distribution
+        otherwise); unlabeled rows are dropped; every fold needs the same number of labeled
+        rows and the same classes; ``standardize`` uses each fold's own training rows.
+        """
+        self._check_params()
+        X = check_array(X, dtype=np.float32)
+        folds = self._fold_arrays(X, train_rows, y_train, eval_rows, y_eval)
+        device = resolve_device(self.device)
+        X_t = torch.as_tensor(X, device=device)
+        as_t = lambda rows: torch.as_tensor(np.stack(rows), device=device)  # noqa: E731
+        center, inv_scale = self._fold_stats(X_t, folds["train"]) if standardize else (None, None)
+        evals = None
+        if folds["eval"] is not None:
+            evals = (X_t, as_t(folds["eval"]), as_t(folds["eval_codes"]))
+        stack = clone(self)
+        stack.classes_, stack.n_features_in_ = folds["classes"], X.shape[1]
+        histories = stack._train(device, X_t, as_t(folds["lab"]), as_t(folds["lab_y"]), evals,
+                                 center, inv_scale)
+        return self._per_fold_models(stack, histories, ("discriminator_",), center, inv_scale)
+
+    def _check_params(self) -> None:
         if self.loss not in _LOSSES:
             raise ValueError(f"loss must be one of {_LOSSES}; got {self.loss!r}.")
         if int(self.batch_size) < 1 or int(self.epochs) < 0:
             raise ValueError(
                 f"batch_size must be >= 1 and epochs >= 0; got {self.batch_size!r}, {self.epochs!r}."
             )
-        X, _, labeled, y_enc = self._validate_fit_data(X, y)
-        eval_data = self._encode_eval(eval_set)
-        device = resolve_device(self.device)
-        X_t = torch.as_tensor(X[labeled], device=device)
-        y_t = torch.as_tensor(y_enc, device=device)
-        evals = None
-        if eval_data is not None:
-            evals = (torch.as_tensor(eval_data[0], device=device),
-                     torch.as_tensor(eval_data[1], device=device))
-        self.history_ = self._train(device, X_t[None], y_t[None], evals)[0]
-        return self
 
     def _batch_loss(self, out: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """Per-model loss ``[M]`` of outputs ``[M, b, K]`` against labels ``[M, b]``."""
@@ -106,11 +150,17 @@ class MLPClassifier(NetClassifierBase):
             return (out - target).square().mean(dim=(1, 2))
         return F.cross_entropy(out.transpose(1, 2), y, reduction="none").mean(-1)
 
-    def _train(self, device, X_t, y_t, evals):
-        """Keras-style epochs for M stacked models on ``X_t [M, n, d]``; one history per model."""
+    def _train(self, device, X_t, rows, y_t, evals, center=None, inv_scale=None,
+               epoch_callback=None):
+        """Keras-style epochs for M stacked models; one history per model.
+
+        ``X_t [N, d]`` is shared; ``rows [M, n]`` are each model's labeled rows in it, ``y_t
+        [M, n]`` their codes; ``center``/``inv_scale`` ``[M, 1, d]`` standardise per model.
+        """
         init_seed, train_seed = self._seeds()
         rng = torch.Generator(device=device).manual_seed(train_seed)
-        M, n, d = X_t.shape
+        M, n = rows.shape
+        d = X_t.shape[1]
         disc = Discriminator(
             d, len(self.classes_), n_models=M, hidden=self.hidden,
             input_noise_std=self.input_noise_std, hidden_noise_std=self.hidden_noise_std,
@@ -134,7 +184,7 @@ class MLPClassifier(NetClassifierBase):
             correct = torch.zeros(M, device=device)
             for b in range(n_batches):
                 idx = order[:, b * B : (b + 1) * B]
-                x = X_t.gather(1, idx.unsqueeze(-1).expand(-1, -1, d))
+                x = gather_rows(X_t, rows.gather(1, idx), center, inv_scale)
                 yb = y_t.gather(1, idx)
                 with amp:
                     out, _ = disc(x, rng)
@@ -148,16 +198,19 @@ class MLPClassifier(NetClassifierBase):
                     correct += (out.argmax(-1) == yb).sum(-1)
             self.n_iter_ = epoch
             self._end_epoch(epoch, histories, loss_sum / n_batches, correct / n, evals,
-                            time.perf_counter() - t0)
+                            center, inv_scale, time.perf_counter() - t0)
+            if epoch_callback is not None:
+                epoch_callback(epoch, int(self.epochs), dict(histories[0][-1]))
         disc.eval()
         return histories
 
-    def _end_epoch(self, epoch, histories, loss, train_acc, evals, seconds):
+    def _end_epoch(self, epoch, histories, loss, train_acc, evals, center, inv_scale, seconds):
+        """One host sync per epoch: record the history, stop on NaN/inf."""
         loss, train_acc = loss.cpu().numpy(), train_acc.cpu().numpy()
         test_acc = None
         if evals is not None:
-            logits = self._logits(evals[0])
-            test_acc = (logits.argmax(-1) == evals[1][None]).float().mean(-1).cpu().numpy()
+            test_acc = eval_accuracy(self.discriminator_, evals, center, inv_scale,
+                                     self.device_, self.precision)
         for m, hist in enumerate(histories):
             row = {"epoch": epoch, "loss": float(loss[m]), "train_accuracy": float(train_acc[m])}
             if test_acc is not None:

@@ -17,6 +17,8 @@ mic_seconds: 0.2            # microphone window centred on contact
 table: null                 # which paper table a sweep fills (set by experiment/tableN)
 force: false                # rerun even if the store holds a finished run with the same key
 device: auto                # cpu | cuda | auto, for models that take it
+batch_folds: auto           # train all folds as one batched model where the model offers it (auto: on a GPU)
+threads: null               # torch threads for this process (null: torch's default)
 experiment_name: mrbench    # MLflow experiment
 cache_dir: .cache/mrbench   # feature cache (keyed by data fingerprint, windows and modality set)
 

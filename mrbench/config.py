@@ -66,6 +66,8 @@ class MRBenchConfig:
     table: Optional[int] = None
     force: bool = False
     device: str = "auto"
+    batch_folds: str = "auto"
+    threads: Optional[int] = None
     experiment_name: str = "mrbench"
     cache_dir: str = ".cache/mrbench"
 
@@ -118,5 +120,7 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError("data=mreo needs the folder of the processed pickles: data.root=/path/to/processed")
     if cfg.data.objects_per_material < 1 or cfg.data.touches_per_object < 1:
         raise ConfigError("data.objects_per_material and data.touches_per_object must be >= 1")
+    if str(cfg.batch_folds) not in ("auto", "true", "false", "True", "False"):
+        raise ConfigError(f"batch_folds={cfg.batch_folds} must be auto, true or false")
     if not isinstance(cfg.model, (dict, DictConfig)) or "_target_" not in cfg.model:
         raise ConfigError("the model config needs a `_target_` naming an estimator class, e.g. model=svm")

@@ -18,15 +18,19 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 import torch.nn.functional as F
+from sklearn.base import clone
+from sklearn.utils import check_array
 
 from mrbench.nets import (
-    EXCLUDED,
     UNLABELED,
     Discriminator,
     Generator,
     NetClassifierBase,
     autocast,
+    epoch_positions,
+    eval_accuracy,
     fused_adam_supported,
+    gather_rows,
     marker_mask,
     resolve_device,
 )
@@ -92,31 +96,6 @@ def discriminator_loss(
 def feature_matching_loss(feat_fake: torch.Tensor, feat_real: torch.Tensor) -> torch.Tensor:
     """Mean over units of the squared difference of the batch means (the generator's loss)."""
     return (feat_fake.mean(dim=1) - feat_real.mean(dim=1)).square().mean(-1)
-
-
-# ----------------------------------------------------------------------------- sampling
-
-
-def epoch_positions(
-    n_models: int, n: int, total: int, generator: torch.Generator, device: torch.device
-) -> torch.Tensor:
-    """``[M, total]`` positions into a set of ``n`` rows: fresh permutations, repeated to fill.
-
-    This is how the paper fills an epoch from a small labeled set (and, in table 6, from a small
-    unlabeled pool): permute, concatenate permutations, cut at ``total``. All M models and all
-    repeats are drawn in one call, once per epoch, so no step draws indices.
-    """
-    reps = max(1, math.ceil(total / n))
-    keys = torch.rand(n_models, reps, n, generator=generator, device=device)
-    return keys.argsort(dim=-1).reshape(n_models, reps * n)[:, :total]
-
-
-def _gather(X: torch.Tensor, rows: torch.Tensor, center, inv_scale) -> torch.Tensor:
-    """Rows ``[M, R]`` of the shared ``X [N, d]`` -> ``[M, R, d]``, standardised per model if asked."""
-    x = X[rows]
-    if center is not None:
-        x = (x - center) * inv_scale
-    return x
 
 
 # ----------------------------------------------------------------------------- estimator
@@ -211,11 +190,12 @@ class GANClassifier(NetClassifierBase):
 
     # ---------------------------------------------------------------- public API
 
-    def fit(self, X, y, eval_set=None):
+    def fit(self, X, y, eval_set=None, epoch_callback=None):
         """Train on X with labels y (-1 = unlabeled; -2 = outside the pool, see ``unlabeled_pool``).
 
         ``eval_set=(X_test, y_test)`` adds a per-epoch ``test_accuracy`` to ``history_``; it never
-        influences training.
+        influences training. ``epoch_callback(epoch, n_epochs, logs)`` is called after each epoch
+        with that epoch's ``history_`` row (progress display); it is not kept on the estimator.
         """
         self._check_params()
         X, y, labeled, y_enc = self._validate_fit_data(X, y)
@@ -235,9 +215,48 @@ class GANClassifier(NetClassifierBase):
             X_e = torch.as_tensor(eval_data[0], device=device)
             evals = (X_e, torch.arange(len(X_e), device=device)[None],
                      torch.as_tensor(eval_data[1], device=device)[None])
-        histories = self._train(device, X_t, lab_rows, lab_y, pool_rows, n, evals)
+        histories = self._train(device, X_t, lab_rows, lab_y, pool_rows, n, evals,
+                                epoch_callback=epoch_callback)
         self.history_ = histories[0]
+        self.feature_mean_ = self.feature_scale_ = None  # the caller standardises (see fit_folds)
         return self
+
+    def fit_folds(self, X, train_rows, y_train, eval_rows=None, y_eval=None, *,
+                  standardize=False) -> list[GANClassifier]:
+        """Train one model per fold as one batched model, from one shared copy of ``X``.
+
+        Same as ``[clone(self).fit(X[train_rows[f]], y_train[f], eval_set=(X[eval_rows[f]],
+        y_eval[f])) for f in folds]``, except that the folds share one random stream (so each
+        fold's numbers match one-at-a-time training in distribution, not bit for bit; with a
+        single fold they are identical). ``y_train[f]`` is aligned with ``train_rows[f]`` and
+        uses the same -1/-2 markers as ``fit``. Fold f's model reads only ``X[train_rows[f]]``
+        while training. All folds need the same number of training, labeled and pool rows and
+        the same classes (true of the paper's folds); otherwise call ``fit`` per fold.
+
+        ``standardize=True`` standardises each fold with the mean and standard deviation of its
+        own training rows (PROTOCOL.md), computed here so no per-fold copy of X is made; the
+        returned models then standardise raw features themselves in ``predict``
+        (``feature_mean_``/``feature_scale_``).
+
+        Returns one fitted ``GANClassifier`` per fold (M = 1 each, like ``fit``'s result).
+        """
+        self._check_params()
+        X = check_array(X, dtype=np.float32)
+        folds = self._fold_arrays(X, train_rows, y_train, eval_rows, y_eval)
+        device = resolve_device(self.device)
+        X_t = torch.as_tensor(X, device=device)
+        as_t = lambda rows: torch.as_tensor(np.stack(rows), device=device)  # noqa: E731
+        stack = clone(self)
+        center, inv_scale = self._fold_stats(X_t, folds["train"]) if standardize else (None, None)
+        evals = None
+        if folds["eval"] is not None:
+            evals = (X_t, as_t(folds["eval"]), as_t(folds["eval_codes"]))
+        stack.classes_, stack.n_features_in_ = folds["classes"], X.shape[1]
+        histories = stack._train(device, X_t, as_t(folds["lab"]), as_t(folds["lab_y"]),
+                                 as_t(folds["pool"]), len(folds["train"][0]), evals,
+                                 center, inv_scale)
+        return self._per_fold_models(stack, histories, ("discriminator_", "generator_"),
+                                     center, inv_scale)
 
     # ---------------------------------------------------------------- training
 
@@ -281,8 +300,13 @@ class GANClassifier(NetClassifierBase):
         )
 
     def _train(self, device, X_t, lab_rows, lab_y, pool_rows, n_rows, evals,
-               center=None, inv_scale=None):
-        """The paper's loop for M stacked models; returns one history list per model."""
+               center=None, inv_scale=None, epoch_callback=None):
+        """The paper's loop for M stacked models; returns one history list per model.
+
+        ``X_t [N, d]`` is shared; every other array holds row indices into it per model, so a
+        model reads only its own rows. ``center``/``inv_scale`` (``[M, 1, d]``) standardise per
+        model on the fly.
+        """
         init_seed, train_seed = self._seeds()
         init_gen = torch.Generator().manual_seed(init_seed)
         rng = torch.Generator(device=device).manual_seed(train_seed)
@@ -317,7 +341,7 @@ class GANClassifier(NetClassifierBase):
             correct = torch.zeros(M, device=device)
             for t in range(iters):
                 # Discriminator step: labeled + unlabeled + generated rows in one forward pass.
-                x_real = _gather(X_t, rows_d[:, t], center, inv_scale)
+                x_real = gather_rows(X_t, rows_d[:, t], center, inv_scale)
                 z = torch.randn(zshape, generator=rng, device=device)
                 with amp:
                     with torch.no_grad():
@@ -332,7 +356,7 @@ class GANClassifier(NetClassifierBase):
                 d_loss.sum().backward()
                 d_opt.step()
                 # Generator step: feature matching against an independent unlabeled batch.
-                x_g = _gather(X_t, rows_ug[:, t], center, inv_scale)
+                x_g = gather_rows(X_t, rows_ug[:, t], center, inv_scale)
                 z = torch.randn(zshape, generator=rng, device=device)
                 with amp:
                     _, feat_fake = disc(gen(z), rng, layer)
@@ -348,6 +372,8 @@ class GANClassifier(NetClassifierBase):
             self.n_iter_ = epoch
             self._end_epoch(epoch, histories, sums / iters, correct / total, evals,
                             center, inv_scale, time.perf_counter() - t0)
+            if epoch_callback is not None:
+                epoch_callback(epoch, int(self.epochs), dict(histories[0][-1]))
         disc.eval()
         gen.eval()
         return histories
@@ -358,7 +384,8 @@ class GANClassifier(NetClassifierBase):
         train_acc = train_acc.cpu().numpy()
         test_acc = None
         if evals is not None:
-            test_acc = self._eval_accuracy(evals, center, inv_scale)
+            test_acc = eval_accuracy(self.discriminator_, evals, center, inv_scale,
+                                     self.device_, self.precision)
         names = ("d_loss", "d_loss_supervised", "d_loss_unsupervised", "g_loss")
         for m, hist in enumerate(histories):
             row = {"epoch": epoch}
@@ -376,17 +403,3 @@ class GANClassifier(NetClassifierBase):
             extra = f" test_acc={r['test_accuracy']:.4f}" if "test_accuracy" in r else ""
             print(f"epoch {epoch}: d_loss={r['d_loss']:.4f} g_loss={r['g_loss']:.4f} "
                   f"train_acc={r['train_accuracy']:.4f}{extra} ({seconds:.2f}s)", flush=True)
-
-    def _eval_accuracy(self, evals, center, inv_scale) -> np.ndarray:
-        """Accuracy per model on its evaluation rows, inference mode (no noise)."""
-        X_e, rows, codes = evals
-        disc = self.discriminator_
-        disc.eval()
-        correct = torch.zeros(rows.shape[0], device=X_e.device)
-        with torch.no_grad(), autocast(self.device_, self.precision):
-            for s in range(0, rows.shape[1], self._predict_chunk):
-                r = rows[:, s : s + self._predict_chunk]
-                logits, _ = disc(_gather(X_e, r, center, inv_scale))
-                correct += (logits.float().argmax(-1) == codes[:, s : s + r.shape[1]]).sum(-1)
-        disc.train()
-        return (correct / max(rows.shape[1], 1)).cpu().numpy()

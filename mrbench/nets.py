@@ -13,13 +13,14 @@ Gaussian noise only while training.
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 from collections.abc import Sequence
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, clone
 from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -38,6 +39,11 @@ __all__ = [
     "UNLABELED",
     "EXCLUDED",
     "marker_mask",
+    "take_model",
+    "label_codes",
+    "epoch_positions",
+    "gather_rows",
+    "eval_accuracy",
 ]
 
 
@@ -247,6 +253,48 @@ def fused_adam_supported(device: torch.device) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
+# Sampling and evaluation on one shared X with per-model row indices (fit and fit_folds alike).
+# ---------------------------------------------------------------------------------------------
+
+
+def epoch_positions(
+    n_models: int, n: int, total: int, generator: torch.Generator, device: torch.device
+) -> torch.Tensor:
+    """``[M, total]`` positions into a set of ``n`` rows: fresh permutations, repeated to fill.
+
+    This is how the paper fills an epoch from a small labeled set (and, in table 6, from a small
+    unlabeled pool): permute, concatenate permutations, cut at ``total``. All M models and all
+    repeats are drawn in one call, once per epoch, so no step draws indices.
+    """
+    reps = max(1, math.ceil(total / n))
+    keys = torch.rand(n_models, reps, n, generator=generator, device=device)
+    return keys.argsort(dim=-1).reshape(n_models, reps * n)[:, :total]
+
+
+def gather_rows(X: torch.Tensor, rows: torch.Tensor, center, inv_scale) -> torch.Tensor:
+    """Rows ``[M, R]`` of the shared ``X [N, d]`` -> ``[M, R, d]``, standardised per model if asked."""
+    x = X[rows]
+    if center is not None:
+        x = (x - center) * inv_scale
+    return x
+
+
+def eval_accuracy(disc, evals, center, inv_scale, device, precision, chunk=4096) -> np.ndarray:
+    """Accuracy per model on its evaluation rows ``(X [N, d], rows [M, R], codes [M, R])``,
+    inference mode (no noise); the network is put back in training mode afterwards."""
+    X_e, rows, codes = evals
+    disc.eval()
+    correct = torch.zeros(rows.shape[0], device=X_e.device)
+    with torch.no_grad(), autocast(device, precision):
+        for s in range(0, rows.shape[1], chunk):
+            r = rows[:, s : s + chunk]
+            logits, _ = disc(gather_rows(X_e, r, center, inv_scale))
+            correct += (logits.float().argmax(-1) == codes[:, s : s + r.shape[1]]).sum(-1)
+    disc.train()
+    return (correct / max(rows.shape[1], 1)).cpu().numpy()
+
+
+# ---------------------------------------------------------------------------------------------
 # scikit-learn plumbing both estimators share: label handling, validation, inference.
 # ---------------------------------------------------------------------------------------------
 
@@ -272,11 +320,20 @@ def marker_mask(y: np.ndarray, marker: int) -> np.ndarray:
     return np.zeros(len(y), dtype=bool)
 
 
+def label_codes(classes: np.ndarray, y) -> np.ndarray:
+    """Labels -> int64 positions in the sorted ``classes``; -1 for a label not among them."""
+    y = np.asarray(y).ravel()
+    pos = np.searchsorted(classes, y).clip(0, len(classes) - 1)
+    return np.where(classes[pos] == y, pos, -1).astype(np.int64)
+
+
 class NetClassifierBase(ClassifierMixin, BaseEstimator):
     """What the GAN and the MLP share: input checks, label encoding, batched inference.
 
     Subclasses set ``discriminator_``, ``device_`` and ``classes_`` in ``fit`` and declare the
-    parameters ``device``, ``precision`` and ``random_state``.
+    parameters ``device``, ``precision`` and ``random_state``. A model carrying
+    ``feature_mean_``/``feature_scale_`` (not None: one fold of a batched ``fit_folds``)
+    standardises its inputs itself before inference.
     """
 
     _predict_chunk = 4096
@@ -284,13 +341,19 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
     def _validate_fit_data(self, X, y):
         """-> (X float32, y, labeled mask, encoded labels of the labeled rows); clear errors."""
         X, y = validate_data(self, X, y, dtype=np.float32, ensure_min_samples=1)
-        unmarked = ~(marker_mask(y, UNLABELED) | marker_mask(y, EXCLUDED))
-        if not unmarked.any():
+        labeled, classes, y_enc = self._split_labels(y)
+        self.classes_ = classes
+        return X, y, labeled, y_enc
+
+    def _split_labels(self, y: np.ndarray):
+        """-> (mask of labeled rows, sorted classes, int64 codes of the labeled rows)."""
+        labeled = ~(marker_mask(y, UNLABELED) | marker_mask(y, EXCLUDED))
+        if not labeled.any():
             raise ValueError(
                 f"{type(self).__name__} needs labeled rows, but every y is -1 (unlabeled) or -2 "
                 "(excluded): give at least two labeled rows of different classes."
             )
-        y_lab = y[unmarked]
+        y_lab = y[labeled]
         check_classification_targets(y_lab)
         classes, y_enc = np.unique(y_lab, return_inverse=True)
         if len(classes) < 2:
@@ -298,8 +361,7 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
                 f"{type(self).__name__} needs at least 2 classes among the labeled rows; got 1 "
                 f"class ({classes[0]!r}). Label rows of another class too."
             )
-        self.classes_ = classes
-        return X, y, unmarked, y_enc.astype(np.int64)
+        return labeled, classes, y_enc.astype(np.int64)
 
     def _encode_eval(self, eval_set):
         """(X_test, y_test) -> (float32 X, int64 codes with -1 for labels never seen in fit)."""
@@ -313,17 +375,19 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
         y_e = np.asarray(y_e).ravel()
         if len(y_e) != len(X_e):
             raise ValueError(f"eval_set has {len(X_e)} rows in X but {len(y_e)} labels.")
-        codes = np.searchsorted(self.classes_, y_e).clip(0, len(self.classes_) - 1)
-        codes = np.where(self.classes_[codes] == y_e, codes, -1)
-        return X_e, codes.astype(np.int64)
+        return X_e, label_codes(self.classes_, y_e)
 
-    def _logits(self, X: np.ndarray | torch.Tensor, models: torch.Tensor | None = None) -> torch.Tensor:
+    def _logits(self, X: np.ndarray | torch.Tensor) -> torch.Tensor:
         """Inference logits ``[M, n, K]`` (no noise), in chunks, float32, on the fitted device."""
         disc = self.discriminator_
         was_training = disc.training
         disc.eval()
         try:
             Xt = torch.as_tensor(X, dtype=torch.float32, device=self.device_)
+            if getattr(self, "feature_mean_", None) is not None:
+                mean = torch.as_tensor(self.feature_mean_, device=self.device_)
+                scale = torch.as_tensor(self.feature_scale_, device=self.device_)
+                Xt = (Xt - mean) / scale
             outs = []
             with torch.no_grad(), autocast(self.device_, self.precision):
                 for start in range(0, Xt.shape[0], self._predict_chunk):
@@ -347,7 +411,102 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
         X = validate_data(self, X, dtype=np.float32, reset=False)
         return self.classes_[self._logits(X)[0].argmax(-1).cpu().numpy()]
 
+    def _fold_arrays(self, X, train_rows, y_train, eval_rows, y_eval) -> dict:
+        """Per-fold row indices into X (labeled, pool, eval) with clear errors on mismatches."""
+        n_folds = len(train_rows)
+        if n_folds == 0 or len(y_train) != n_folds:
+            raise ValueError(
+                f"train_rows and y_train need one entry per fold; got {n_folds} and {len(y_train)}."
+            )
+        out = {"train": [], "lab": [], "lab_y": [], "pool": [], "classes": None}
+        for f in range(n_folds):
+            rows = np.asarray(train_rows[f], dtype=np.int64).ravel()
+            y = np.asarray(y_train[f]).ravel()
+            if len(rows) != len(y):
+                raise ValueError(f"fold {f}: {len(rows)} train_rows but {len(y)} labels.")
+            if rows.size and (rows.min() < 0 or rows.max() >= len(X)):
+                raise ValueError(f"fold {f}: train_rows must index the {len(X)} rows of X.")
+            try:
+                labeled, classes, codes = self._split_labels(y)
+            except ValueError as err:
+                raise ValueError(f"fold {f}: {err}") from None
+            if out["classes"] is None:
+                out["classes"] = classes
+            elif not np.array_equal(out["classes"], classes):
+                raise ValueError(
+                    f"fold {f} has labeled classes {list(classes)}, fold 0 has "
+                    f"{list(out['classes'])}: batched folds must share classes; use fit per fold."
+                )
+            # Supervised models (no unlabeled_pool) never use a pool; 'all' keeps the check trivial.
+            in_pool = np.ones_like(labeled) if getattr(self, "unlabeled_pool", "all") == "all" \
+                else labeled | marker_mask(y, UNLABELED)
+            out["train"].append(rows)
+            out["lab"].append(rows[labeled])
+            out["lab_y"].append(codes)
+            out["pool"].append(rows[in_pool])
+        for key, what in (("train", "training"), ("lab", "labeled"), ("pool", "unlabeled-pool")):
+            sizes = {len(r) for r in out[key]}
+            if len(sizes) > 1:
+                raise ValueError(
+                    f"batched folds need the same number of {what} rows; got {sorted(sizes)}. "
+                    "Use fit per fold for unequal folds."
+                )
+        out["eval"] = out["eval_codes"] = None
+        if eval_rows is not None:
+            if y_eval is None or len(eval_rows) != n_folds or len(y_eval) != n_folds:
+                raise ValueError("eval_rows and y_eval need one entry per fold, given together.")
+            out["eval"], out["eval_codes"] = [], []
+            for f in range(n_folds):
+                rows = np.asarray(eval_rows[f], dtype=np.int64).ravel()
+                codes = label_codes(out["classes"], y_eval[f])
+                if len(rows) != len(codes):
+                    raise ValueError(f"fold {f}: {len(rows)} eval_rows but {len(codes)} labels.")
+                out["eval"].append(rows)
+                out["eval_codes"].append(codes)
+            if len({len(r) for r in out["eval"]}) > 1:
+                raise ValueError("batched folds need the same number of eval rows per fold.")
+        return out
+
+    @staticmethod
+    def _fold_stats(X_t: torch.Tensor, train_rows) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-fold mean and 1/std ``[M, 1, d]`` of each fold's own training rows (StandardScaler's
+        rule: ddof 0, a constant feature gets scale 1), one fold at a time to bound memory."""
+        means, inv = [], []
+        for rows in train_rows:
+            sd, mean = torch.std_mean(X_t[torch.as_tensor(rows, device=X_t.device)], dim=0,
+                                      correction=0)
+            means.append(mean)
+            inv.append(1.0 / torch.where(sd > 0, sd, torch.ones_like(sd)))
+        return torch.stack(means)[:, None], torch.stack(inv)[:, None]
+
+    def _per_fold_models(self, stack, histories, modules, center, inv_scale) -> list:
+        """Split a trained stack into one fitted M = 1 clone of ``self`` per fold."""
+        models = []
+        for f, history in enumerate(histories):
+            one = clone(self)
+            one.classes_, one.n_features_in_ = stack.classes_, stack.n_features_in_
+            for name in modules:
+                setattr(one, name, take_model(getattr(stack, name), f))
+            for name in ("device_", "n_iter_", "iterations_per_epoch_"):
+                if hasattr(stack, name):
+                    setattr(one, name, getattr(stack, name))
+            one.history_ = history
+            standardized = center is not None
+            one.feature_mean_ = center[f, 0].cpu().numpy() if standardized else None
+            one.feature_scale_ = (1.0 / inv_scale[f, 0]).cpu().numpy() if standardized else None
+            models.append(one)
+        return models
+
     def _seeds(self) -> tuple[int, int]:
         """Two seeds from ``random_state``: one for weight init (CPU), one for training noise."""
         rs = check_random_state(self.random_state)
         return int(rs.randint(0, 2**31 - 1)), int(rs.randint(0, 2**31 - 1))
+
+
+def take_model(module: nn.Module, index: int) -> nn.Module:
+    """One model of a stacked module, as an M = 1 module (every parameter/buffer sliced on axis 0)."""
+    one = copy.deepcopy(module)
+    with torch.no_grad():
+        for tensor in [*one.parameters(), *one.buffers()]:
+            tensor.data = tensor.data[index : index + 1].clone()
+    return one

@@ -27,6 +27,7 @@ class Fold:
     test: np.ndarray
     labeled: np.ndarray
     test_group: str = ""
+    fold_size: int = 0  # rows in the whole training fold (larger than `train` for table 6's pools)
 
     def fit_labels(self, y: np.ndarray) -> np.ndarray:
         """Labels for `X[train]`: the true class on labeled rows, -1 elsewhere."""
@@ -123,5 +124,5 @@ def make_folds(
         labeled_idx = np.sort(np.concatenate(labeled))
         train_idx = np.sort(np.concatenate(pool)) if unlabeled_per_class is not None else np.sort(train)
         test_group = str(groups[test[0]]) if protocol == "loo" else ""
-        folds.append(Fold(k, train_idx, np.sort(test), labeled_idx, test_group))
+        folds.append(Fold(k, train_idx, np.sort(test), labeled_idx, test_group, fold_size=len(train)))
     return folds

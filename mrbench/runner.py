@@ -28,7 +28,7 @@ from mrbench.progress import Progress
 from mrbench.protocols import Fold, make_folds
 
 # Config keys that do not change a result: they are left out of the cache key.
-_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step")
+_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads")
 
 
 @dataclass
@@ -75,7 +75,8 @@ def run_name(cfg: DictConfig, model_name: str) -> str:
     unit = {"labeled_pct": "%", "force_temperature_seconds": " s", "contact_mic_seconds": " s mic"}.get(axis, "")
     shown = f"u={value}" if axis == "unlabeled_per_class" else f"{value}{unit}"
     prefix = f"table{cfg.table} " if cfg.table is not None else ""
-    return f"{prefix}{model_name} {cfg.modality.name.replace('_', '+')} {cfg.protocol.name} {shown}"
+    modality = cfg.modality.name.replace("contact_mic", "microphone").replace("_", "+")
+    return f"{prefix}{model_name} {modality} {cfg.protocol.name} {shown}"
 
 
 def run_key(cfg: DictConfig, model_name: str, data_fingerprint: str) -> str:
@@ -106,6 +107,30 @@ def build_estimator(model_cfg: DictConfig, seed: int, overrides: dict, device: s
     if updates:
         est.set_params(**updates)
     return est
+
+
+def keep_paper_epoch_length(est, fold: Fold) -> None:
+    """Table 6 hands the model only its pool, but the paper's epoch stays floor(fold / batch)
+    iterations (the small pool is repeated), so models with an epoch length get it set."""
+    params = est.get_params() if hasattr(est, "get_params") else {}
+    if fold.fold_size > len(fold.train) and params.get("iterations_per_epoch", 0) is None and "batch_size" in params:
+        est.set_params(iterations_per_epoch=max(1, fold.fold_size // int(params["batch_size"])))
+
+
+def use_batched_folds(est, cfg: DictConfig, folds: list[Fold]) -> bool:
+    """Whether to train all folds as one stacked model (`fit_folds`): only where the model
+    offers it, the folds have equal sizes, and it is asked for (auto: on a GPU)."""
+    if not hasattr(est, "fit_folds") or len(folds) < 2:
+        return False
+    choice = str(cfg.batch_folds).lower()
+    if choice == "false":
+        return False
+    if choice == "auto":
+        import torch
+
+        if not (cfg.device in ("cuda", "auto") and torch.cuda.is_available()):
+            return False
+    return len({(len(f.train), len(f.labeled)) for f in folds}) == 1
 
 
 def fit_rows(est, fold: Fold, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -182,9 +207,48 @@ def load_features(cfg: DictConfig):
     return windows, X
 
 
+def _train_folds(cfg: DictConfig, folds: list[Fold], X: np.ndarray, y: np.ndarray, overrides: dict,
+                 progress: Progress):
+    """Yield (fold, fitted model, its test features, n fit rows, n labeled, fit seconds) per fold.
+
+    One fold at a time by default; all folds as one batched model (`fit_folds`) where
+    `use_batched_folds` says so. Either way, standardisation is fitted on the fold's training
+    rows only, and a fold's model never sees its test rows.
+    """
+    probe = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
+    if use_batched_folds(probe, cfg, folds):
+        keep_paper_epoch_length(probe, folds[0])
+        fit_sets = [fit_rows(probe, f, y) for f in folds]
+        for f, (rows_idx, _) in zip(folds, fit_sets):
+            assert not np.isin(rows_idx, f.test).any(), "a test row reached fit"
+        t_fit = time.perf_counter()
+        models = probe.fit_folds(X, [r for r, _ in fit_sets], [lab for _, lab in fit_sets], standardize=True)
+        fit_time = (time.perf_counter() - t_fit) / len(folds)
+        for i, (f, est, (rows_idx, labels)) in enumerate(zip(folds, models, fit_sets)):
+            progress.start_fold(i)
+            yield f, est, X[f.test], len(rows_idx), int((labels != -1).sum()), fit_time
+        return
+    for i, fold in enumerate(folds):
+        progress.start_fold(i)
+        est = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
+        keep_paper_epoch_length(est, fold)
+        rows_idx, labels = fit_rows(est, fold, y)
+        assert not np.isin(rows_idx, fold.test).any(), "a test row reached fit"
+        scaler = StandardScaler().fit(X[fold.train])
+        X_fit = scaler.transform(X[rows_idx]).astype(np.float32)
+        X_test = scaler.transform(X[fold.test]).astype(np.float32)
+        t_fit = time.perf_counter()
+        _fit(est, X_fit, labels, progress)
+        yield fold, est, X_test, len(rows_idx), int((labels != -1).sum()), time.perf_counter() - t_fit
+
+
 def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) -> RunResult:
     """Run (or reuse) one grid point and log it; raises on failure after recording it FAILED."""
     validate(cfg)
+    if cfg.threads:
+        import torch
+
+        torch.set_num_threads(int(cfg.threads))
     model_name = model_name or str(cfg.model._target_).rsplit(".", 1)[-1].lower()
     t0 = time.perf_counter()
     exp_id = tracking.experiment_id(cfg.experiment_name)
@@ -223,6 +287,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
         "tables": "" if cfg.table is None else str(cfg.table),
         "axis": axis, "axis_value": axis_value,
         "data.source": windows.source, "data.fingerprint": windows.fingerprint,
+        "data.n_objects": str(len(np.unique(groups))), "data.n_touches": str(len(y)),
         "code.version": provenance.code_version(), "git.commit": provenance.git_commit(),
         "device": provenance.device_description(cfg.device),
         **{f"versions.{k}": v for k, v in versions.items()},
@@ -238,20 +303,11 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
     accs, fit_times, pred_times, rows, fold_rows = [], [], [], [], []
     n_classes = int(y.max()) + 1
     try:
-        for i, fold in enumerate(folds):
-            progress.start_fold(i)
+        for i, (fold, est, X_test, n_fit, n_labeled, fit_time) in enumerate(
+                _train_folds(cfg, folds, X, y, overrides, progress)):
             child = tracking.start_run(exp_id, f"{name} fold {fold.index}", {
                 tracking.RUN_KIND_TAG: "fold", "fold": str(fold.index), "test_group": fold.test_group,
                 "model": model_name}, parent_id=parent)
-            est = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
-            rows_idx, labels = fit_rows(est, fold, y)
-            assert not np.isin(rows_idx, fold.test).any(), "a test row reached fit"
-            scaler = StandardScaler().fit(X[fold.train])
-            X_fit = scaler.transform(X[rows_idx]).astype(np.float32)
-            X_test = scaler.transform(X[fold.test]).astype(np.float32)
-            t_fit = time.perf_counter()
-            _fit(est, X_fit, labels, progress)
-            fit_time = time.perf_counter() - t_fit
             t_pred = time.perf_counter()
             pred = np.asarray(est.predict(X_test))
             pred_time = time.perf_counter() - t_pred
@@ -260,14 +316,13 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
             fit_times.append(fit_time)
             pred_times.append(pred_time)
             tracking.log_metrics(child, {"accuracy": acc, "fit_time": fit_time, "predict_time": pred_time,
-                                         "n_train": len(rows_idx), "n_labeled": int((labels != -1).sum()),
-                                         "n_test": len(fold.test)})
+                                         "n_train": n_fit, "n_labeled": n_labeled, "n_test": len(fold.test)})
             tracking.log_curves(child, list(getattr(est, "history_", []) or []))
             tracking.log_metrics(parent, {"fold_accuracy": acc}, step=fold.index)
             tracking.end_run(child)
             fold_rows.append({"fold": fold.index, "test_group": fold.test_group, "accuracy": acc,
-                              "n_test": len(fold.test), "n_train": len(rows_idx),
-                              "n_labeled": int((labels != -1).sum()), "fit_time": fit_time})
+                              "n_test": len(fold.test), "n_train": n_fit, "n_labeled": n_labeled,
+                              "fit_time": fit_time})
             rows.extend({"fold": fold.index, "row": int(r), "object": str(groups[r]), "y_true": int(y[r]),
                          "y_pred": int(p)} for r, p in zip(fold.test, pred))
             progress.end_fold(acc)

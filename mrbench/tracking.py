@@ -73,6 +73,16 @@ def _store_lock():
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
+def artifact_location(experiment_name: str) -> str | None:
+    """Artifacts beside a SQLite database (never in the caller's working folder); a server
+    (http) decides for itself."""
+    uri = tracking_uri()
+    if uri.startswith("sqlite:///"):
+        db = Path(uri[len("sqlite:///"):])
+        return (db.parent / "artifacts" / experiment_name).as_uri()
+    return None
+
+
 def init_store(experiment_name: str) -> str:
     """Create the store (if new) and the experiment (if new); return the experiment id."""
     with _store_lock():
@@ -80,11 +90,7 @@ def init_store(experiment_name: str) -> str:
         exp = c.get_experiment_by_name(experiment_name)
         if exp is not None:
             return exp.experiment_id
-        artifact_location = None
-        if not os.environ.get("MLFLOW_TRACKING_URI"):
-            artifact_location = default_store()[1]
-            artifact_location = f"{artifact_location}/{experiment_name}"
-        return c.create_experiment(experiment_name, artifact_location=artifact_location)
+        return c.create_experiment(experiment_name, artifact_location=artifact_location(experiment_name))
 
 
 def experiment_id(experiment_name: str) -> str:
@@ -138,6 +144,8 @@ def flatten(d: dict, prefix: str = "") -> dict[str, str]:
         key = f"{prefix}{k}"
         if isinstance(v, dict):
             out.update(flatten(v, key + "."))
+        elif isinstance(v, float):
+            out[key] = format(v, "g")  # labeled_pct = '4', as a researcher would filter on it
         else:
             out[key] = str(v)[:6000]
     return out

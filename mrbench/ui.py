@@ -5,8 +5,8 @@ print the URL that opens the mrbench experiment's *runs* view: in MLflow 3.x an 
 default page is a traces overview with no runs, and metric/param columns start hidden, so the
 bare server URL alone leaves a researcher looking at an empty page.
 
-- `ui`: read the results, on the project's store, loopback only, one worker (starts in ~8 s
-  on 2 cores where MLflow's default 4 workers take ~30 s).
+- `ui`: read the results, on the project's store, loopback only, one worker (about 10 s to
+  start on 2 cores where MLflow's default 4 workers take ~30 s).
 - `server`: one tracking server that many workers (joblib processes, SLURM jobs) write to via
   `MLFLOW_TRACKING_URI=http://HOST:PORT`, with an explicit artifacts destination that it
   serves (`--serve-artifacts`), on SQLite or any SQLAlchemy URI (PostgreSQL, MySQL).
@@ -63,12 +63,38 @@ def store_uris(store: str | None = None, artifacts: str | None = None) -> tuple[
     return store, artifacts
 
 
+def redact(uri: str) -> str:
+    """The URI with its password hidden, for printing."""
+    parts = urllib.parse.urlsplit(uri)
+    if parts.password is None:
+        return uri
+    netloc = parts.netloc.replace(f":{parts.password}@", ":***@", 1)
+    return urllib.parse.urlunsplit(parts._replace(netloc=netloc))
+
+
+def check_driver(store: str) -> None:
+    """A PostgreSQL store needs its driver in this venv; say so before a slow failed start."""
+    scheme = store.split("://", 1)[0]
+    if scheme in ("postgresql", "postgresql+psycopg2", "postgres"):
+        try:
+            import psycopg2  # noqa: F401
+        except ImportError:
+            raise UIError(f"STORE={redact(store)} is PostgreSQL but its driver is missing: "
+                          f"{Path(sys.executable).parent / 'pip'} install psycopg2-binary") from None
+
+
 def default_workers(kind: str, store: str) -> int | None:
     """One worker for browsing and for SQLite (which serialises writes anyway, and one
     worker starts 4x faster); MLflow's own default for a real database server."""
     if kind == "ui" or store.startswith("sqlite:"):
         return 1
     return None
+
+
+def host_name() -> str:
+    """This machine's name as other nodes would use it (FQDN when it is a real one)."""
+    fqdn = socket.getfqdn()
+    return fqdn if "." in fqdn and not fqdn.startswith("localhost") else socket.gethostname()
 
 
 def allowed_hosts(host: str, port: int) -> str | None:
@@ -94,7 +120,10 @@ def mlflow_command(kind: str = "ui", *, store: str | None = None, artifacts: str
     workers = workers if workers is not None else default_workers(kind, store)
     cmd = [sys.executable, "-m", "mlflow", kind, "--backend-store-uri", store,
            "--serve-artifacts", "--artifacts-destination", artifacts,
-           "--host", host, "--port", str(port)]
+           "--host", host, "--port", str(port),
+           # One access-log line per request (every log_batch of every worker, every UI
+           # poll) would bury the URL printed for the researcher; errors are still logged.
+           "--uvicorn-opts", "--no-access-log"]
     if workers:
         cmd += ["--workers", str(workers)]
     hosts = allowed_hosts(host, port)
@@ -132,6 +161,8 @@ def check_port_free(host: str, port: int, make_target: str = "ui") -> None:
     """Fail early, naming the port and the fix, instead of a uvicorn traceback."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     with socket.socket(family, socket.SOCK_STREAM) as s:
+        # As uvicorn binds: a port only in TIME_WAIT (a server just stopped) is free.
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((host, port))
         except OSError as exc:
@@ -161,10 +192,6 @@ class Server:
     experiment_id: str | None = None
     experiment_name: str = DEFAULT_EXPERIMENT
     _log: IO | None = field(default=None, repr=False)
-
-    @property
-    def tracking_uri(self) -> str:
-        return self.url
 
     def runs_url(self, **kwargs) -> str:
         return runs_url(self.url, self.experiment_id, **kwargs)
@@ -217,7 +244,7 @@ def wait_until_ready(server: Server, timeout: float = 120.0) -> None:
     while time.monotonic() < deadline:
         if server.process.poll() is not None:
             raise UIError(f"mlflow exited with code {server.process.returncode} before answering"
-                          f"\n  command: {shlex.join(server.command)}"
+                          f"\n  command: {shlex.join(redact(a) for a in server.command)}"
                           + (f"\n  log ({server.log_path}):\n{server.log_tail()}" if server.log_path else ""))
         try:
             with urllib.request.urlopen(f"{server.url}/health", timeout=2) as resp:
@@ -252,6 +279,7 @@ def start(kind: str = "server", *, store: str | None = None, artifacts: str | No
     if port == 0:
         port = free_port(DEFAULT_HOST if host in ("0.0.0.0", "::") else host)
     check_port_free(host, port, kind)
+    check_driver(store_uris(store, artifacts)[0])
     cmd = mlflow_command(kind, store=store, artifacts=artifacts, host=host, port=port,
                          workers=workers, extra=extra)
     log = open(log_path, "ab") if log_path else None
@@ -290,14 +318,14 @@ def hint(server: Server, kind: str = "ui") -> str:
             f"  best mean accuracy first: {best}",
             "Metric and param columns start hidden: click 'Columns' above the table and tick",
             "  Metrics > accuracy_mean (and accuracy_std) and Parameters > labeled_pct, model,",
-            "  modality, protocol; or sort by accuracy_mean, which adds its column.",
+            "  modality, protocol (choosing accuracy_mean under 'Sort' also adds its column).",
             "Filter (the search box above the table), e.g.:",
             *[f"  {f}" for f in FILTER_EXAMPLES],
             "Each grid point is a parent run; expand it for its per-fold runs.",
         ]
     if kind == "server":
         host = server.command[server.command.index("--host") + 1]
-        reach = server.url if host in LOOPBACK else f"http://{socket.getfqdn()}:{server.url.rsplit(':', 1)[1]}"
+        reach = server.url if host in LOOPBACK else f"http://{host_name()}:{server.url.rsplit(':', 1)[1]}"
         lines += ["Workers log here with:",
                   f"  export MLFLOW_TRACKING_URI={reach}",
                   "  python -m mrbench -m hydra/launcher=joblib hydra.launcher.n_jobs=2 +experiment=table1"]
@@ -325,7 +353,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.kind == "ui" and args.host not in LOOPBACK:
         p.error("`make ui` is for browsing on this machine; use `make server HOST=...` to share")
     store, artifacts = store_uris(args.store, args.artifacts)
-    print(f"mrbench: starting mlflow {args.kind} on {store} (artifacts: {artifacts}) ...", flush=True)
+    # Ctrl-C, `kill`, or make being stopped: always stop the server's process group. SIGINT is
+    # set explicitly because a shell's background job inherits it ignored.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
+    print(f"mrbench: starting mlflow {args.kind} on {redact(store)} (artifacts: {artifacts}) ...", flush=True)
     try:
         server = start(args.kind, store=store, artifacts=artifacts, host=args.host,
                        port=args.port, workers=args.workers, experiment=args.experiment,
@@ -333,7 +365,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UIError as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr)
         return 1
-    signal.signal(signal.SIGTERM, _interrupt)  # `kill`, or make being stopped: still clean up
+    except KeyboardInterrupt:  # start() has already stopped what it started
+        return 130
     try:
         print("\n" + hint(server, args.kind) + "\n", flush=True)
         return server.process.wait()

@@ -1,8 +1,14 @@
 """Shared fixtures: an isolated MLflow store and feature cache per test, Hydra composition."""
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
+
+# Tests train tiny networks: one thread avoids OpenMP spin overhead (and oversubscription
+# when pytest's subprocess tests run sweeps); subprocesses inherit it through the env.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -46,13 +52,3 @@ def make_cfg(tmp_path):
             return compose("config", overrides=[f"profile={profile}", f"cache_dir={tmp_path}/cache", *overrides])
 
     return _make
-
-
-@pytest.fixture
-def ui_home(tmp_path, monkeypatch):
-    """A project folder in tmp_path whose default store (mlruns/mlflow.db, mlruns/artifacts)
-    is what `make ui`/`make server` open; no MLFLOW_TRACKING_URI, as in a fresh shell."""
-    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
-    return tmp_path

@@ -6,7 +6,7 @@ Playwright's Python client to the runs view that `make ui` prints, shows the acc
 """
 from __future__ import annotations
 
-import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -15,29 +15,61 @@ from mrbench import tracking, ui
 
 pytestmark = pytest.mark.browser
 
+CONF = Path(__file__).resolve().parent.parent / "conf"
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-# (model, labeled_pct, table): two points of table 1 and one outside any table.
+VIEWPORT = {"width": 1600, "height": 900}
+# (model, labeled_pct, table): two points of table 1 and one outside any table; fast models.
 POINTS = [("svm", 4, 1), ("random_forest", 4, 1), ("svm", 100, None)]
 
 
-@pytest.fixture
-def ui_runs(ui_home, make_cfg):
-    """The project's default store holding a few real smoke grid points (fast models);
-    {run name: accuracy_mean}."""
+@dataclass
+class UIProject:
+    home: Path
+    runs: dict[str, float]  # parent run name -> accuracy_mean
+
+
+@pytest.fixture(scope="module")
+def ui_project(tmp_path_factory):
+    """A project whose default store (mlruns/mlflow.db, which `make ui` opens) holds a few
+    real smoke grid points, logged by the runner. Built once for this module."""
+    from hydra import compose, initialize_config_dir
+
     from mrbench import runner
+    from mrbench.config import register
 
-    accs = {}
-    for model, pct, table in POINTS:
-        overrides = [f"model={model}", f"labeled_pct={pct}"] + ([f"table={table}"] if table else [])
-        result = runner.run(make_cfg(*overrides), model_name=model)
-        accs[result.name] = result.mean
-    return accs
+    home = tmp_path_factory.mktemp("ui_project")
+    register()
+    runs = {}
+    with pytest.MonkeyPatch.context() as mp:
+        _use_default_store(mp, home)
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            for model, pct, table in POINTS:
+                overrides = ["profile=smoke", f"cache_dir={home}/cache", f"model={model}", f"labeled_pct={pct}"]
+                cfg = compose("config", overrides=overrides + ([f"table={table}"] if table else []))
+                result = runner.run(cfg, model_name=model)
+                runs[result.name] = result.mean
+    return UIProject(home, runs)
+
+
+def _use_default_store(mp: pytest.MonkeyPatch, home: Path) -> None:
+    """As in a fresh shell in the project folder: no MLFLOW_TRACKING_URI, the default store."""
+    mp.setenv("MRBENCH_HOME", str(home))
+    mp.delenv("MLFLOW_TRACKING_URI", raising=False)
+    mp.delenv(tracking.EXPERIMENT_ENV, raising=False)
 
 
 @pytest.fixture
-def ui_server(ui_runs, tmp_path):
+def ui_store(ui_project, monkeypatch):
+    """(client, experiment id) on that project's default store."""
+    _use_default_store(monkeypatch, ui_project.home)
+    c = tracking.client()
+    return c, c.get_experiment_by_name("mrbench").experiment_id
+
+
+@pytest.fixture
+def ui_server(ui_store, tmp_path):
     """`make ui` (default store) on a free loopback port; stopped (process group) whatever happens."""
     server = ui.start("ui", port=0, log_path=tmp_path / "mlflow-ui.log", timeout=180)
     try:
@@ -47,7 +79,7 @@ def ui_server(ui_runs, tmp_path):
 
 
 @pytest.fixture
-def ui_page(tmp_path):
+def ui_page():
     """A headless Chromium page (Debian's browser, driven by Playwright)."""
     if not Path(CHROMIUM).exists():
         pytest.fail(f"{CHROMIUM} is missing: `make browser` installs Debian's chromium "
@@ -57,74 +89,83 @@ def ui_page(tmp_path):
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         try:
-            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            page = browser.new_page(viewport=VIEWPORT)
             page.set_default_timeout(60_000)
             yield page
         finally:
             browser.close()
 
 
-def _grid_rows(page) -> list[str]:
-    """The run names in the runs table, as rendered."""
-    links = page.locator('[role="gridcell"][col-id="run_name"] a')
-    return [t.strip() for t in links.all_inner_texts()]
-
-
 def _show_columns(page, *names: str) -> None:
-    """Tick columns in MLflow's 'Columns' selector (metrics and params start hidden); the
-    attribute columns we do not need are unticked so the metric is on screen."""
+    """Toggle columns in MLflow's 'Columns' selector: metrics and params start hidden; the
+    attribute columns we do not need are unticked so the metric fits on screen."""
     page.get_by_role("button", name="Columns").click()
-    for name in names:
+    for name in names:  # .first: a param listed before a tag of the same name
         page.locator(f'.du-bois-light-tree-node-content-wrapper[title="{name}"]').first.click()
     page.keyboard.press("Escape")
 
 
-def test_runs_view_shows_runs_and_accuracy(ui_server, ui_runs, ui_page, tmp_path):
+def test_runs_view_shows_runs_and_accuracy(ui_server, ui_project, ui_page, tmp_path):
+    try:
+        _check_runs_view(ui_page, ui_server, ui_project.runs, tmp_path)
+    except Exception:
+        ui_page.screenshot(path=str(tmp_path / "failure.png"), full_page=True)
+        print(f"screenshot at failure: {tmp_path / 'failure.png'}; server log: {ui_server.log_path}")
+        raise
+
+
+def _check_runs_view(page, server: ui.Server, runs: dict[str, float], tmp_path: Path) -> None:
     from playwright.sync_api import expect
 
-    page = ui_page
-    url = ui_server.runs_url()
-    assert url.endswith(f"/#/experiments/{ui_server.experiment_id}/runs?workflowType=machine_learning")
-    assert url in ui.hint(ui_server, "ui")
+    url = server.runs_url()
+    assert url.endswith(f"/#/experiments/{server.experiment_id}/runs?workflowType=machine_learning")
+    assert url in ui.hint(server, "ui")
     page.goto(url)
-    for name in ui_runs:
+    for name in runs:
         expect(page.get_by_role("link", name=name, exact=True)).to_be_visible()
 
     _show_columns(page, "Dataset", "Source", "Models", "accuracy_mean", "labeled_pct", "model")
     cells = page.locator('[role="gridcell"][col-id="metrics.`accuracy_mean`"]')
+    expect(cells).to_have_count(len(runs))
     expect(cells.first).to_be_visible()
-    expect(cells).to_have_count(len(ui_runs))
     shown = sorted(float(t) for t in cells.all_inner_texts())
-    assert shown == pytest.approx(sorted(ui_runs.values()), abs=1e-3)
-    best = page.get_by_role("gridcell", name=re.compile(r"^0\.\d+$")).first
-    box = best.bounding_box()
-    assert box and 0 <= box["x"] and box["x"] + box["width"] <= 1600, "accuracy column is off screen"
+    assert shown == pytest.approx(sorted(runs.values()), abs=1e-3)
+    box = cells.first.bounding_box()
+    assert box and 0 <= box["x"] and box["x"] + box["width"] <= VIEWPORT["width"], "accuracy column off screen"
 
     shot = tmp_path / "mlflow-runs-view.png"
     page.screenshot(path=str(shot), full_page=True)
-    print(f"screenshot: {shot}")
+    print(f"\nscreenshot: {shot}")
 
-    # The filters the hint prints, through MLflow's own URL state.
-    page.goto(ui_server.runs_url(search="tags.table = '1'"))
-    table1 = sorted(n for n in ui_runs if n.startswith("table1 "))
-    expect(page.locator('[role="gridcell"][col-id="run_name"] a')).to_have_count(len(table1))
-    assert sorted(_grid_rows(page)) == table1
+    # A filter the hint prints, through MLflow's own URL state (`searchFilter`).
+    page.goto(server.runs_url(search="tags.table = '1'"))
+    table1 = [n for n in runs if n.startswith("table1 ")]
+    expect(page.get_by_text(f"{len(table1)} matching runs")).to_be_visible()
+    for name in runs:
+        expect(page.get_by_role("link", name=name, exact=True)).to_have_count(int(name in table1))
 
 
-def test_printed_filters_select_what_they_say(ui_runs):
-    """The hint's example filters, against what the runner really logs (search_runs is what
-    the UI's search box calls)."""
-    c = tracking.client()
-    exp = c.get_experiment_by_name("mrbench").experiment_id
+def _names(c, exp: str, filter_string: str) -> list[str]:
+    return sorted(r.info.run_name for r in c.search_runs([exp], filter_string=filter_string))
 
-    def names(filter_string: str) -> list[str]:
-        return sorted(r.info.run_name for r in c.search_runs([exp], filter_string=filter_string))
 
-    parents = list(ui_runs)
-    assert names("tags.table = '1'") == sorted(n for n in parents if n.startswith("table1 "))
-    assert names("params.model = 'svm' and params.labeled_pct = '4'") == ["table1 svm force+temperature kfold6 4%"], (
-        "params.labeled_pct must read '4' for 4 % (as the UI hint and README say), not '4.0'")
-    assert names("tags.`mrbench.run_kind` = 'grid_point' and params.modality = 'force_temperature'") == sorted(parents)
+def test_printed_filters_select_what_they_say(ui_store, ui_project):
+    """The hint's example filters against what the runner really logs (the UI's search box
+    runs the same `search_runs`)."""
+    c, exp = ui_store
+    parents = sorted(ui_project.runs)
+    assert _names(c, exp, "tags.table = '1'") == [n for n in parents if n.startswith("table1 ")]
+    assert _names(c, exp, ui.FILTER_EXAMPLES[2]) == parents
+    assert _names(c, exp, "params.model = 'svm'") == [n for n in parents if " svm " in f" {n} "]
     for example in ui.FILTER_EXAMPLES:  # every printed example is valid MLflow search syntax
         c.search_runs([exp], filter_string=example)
 
+
+def test_labeled_pct_param_reads_as_in_the_paper(ui_store):
+    """`params.labeled_pct = '4'` (the hint's and README's example) finds the 4 % points:
+    params are strings, so the runner must log 4, not 4.0."""
+    c, exp = ui_store
+    logged = sorted({r.data.params["labeled_pct"] for r in c.search_runs([exp]) if "labeled_pct" in r.data.params})
+    assert _names(c, exp, "params.model = 'svm' and params.labeled_pct = '4'") == [
+        "table1 svm force+temperature kfold6 4%"], (
+        f"labeled_pct is logged as {logged}; log it as f'{{cfg.labeled_pct:g}}' in mrbench/runner.py")

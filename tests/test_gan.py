@@ -10,15 +10,24 @@ from mrbench.gan import (
     GANClassifier,
     TrainingDivergedError,
     discriminator_loss,
-    epoch_positions,
     feature_matching_loss,
     supervised_loss,
     unsupervised_loss,
 )
-from mrbench.nets import Discriminator, Generator, StackedBatchNorm, StackedLinear
+from mrbench.nets import Discriminator, Generator, StackedBatchNorm, StackedLinear, epoch_positions
 
 SMALL = dict(disc_hidden=(32, 16), gen_hidden=(16, 16), noise_dim=8, batch_size=20,
              epochs=5, device="cpu")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_torch_thread():
+    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
+    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
 
 
 def _blobs(n=200, d=6, k=3, seed=0, labeled_per_class=5):
@@ -164,7 +173,11 @@ def test_fit_history_eval_set_and_label_encoding():
     X, y, y_semi = _blobs()
     names = np.array(["glass", "metal", "wood"], dtype=object)
     y_obj = np.where(y_semi >= 0, names[np.maximum(y_semi, 0)], -1).astype(object)
-    gan = GANClassifier(random_state=0, **SMALL).fit(X, y_obj, eval_set=(X, names[y]))
+    calls = []
+    gan = GANClassifier(random_state=0, **SMALL).fit(
+        X, y_obj, eval_set=(X, names[y]), epoch_callback=lambda e, n, logs: calls.append((e, n, logs)))
+    assert [(e, n) for e, n, _ in calls] == [(e, 5) for e in range(1, 6)]
+    assert calls[-1][2] == gan.history_[-1]
     assert list(gan.classes_) == ["glass", "metal", "wood"]
     assert len(gan.history_) == 5 and gan.n_iter_ == 5
     assert set(gan.history_[0]) == {"epoch", "d_loss", "d_loss_supervised",
@@ -292,3 +305,76 @@ def test_unlabeled_data_beats_the_same_network_on_the_labels_alone():
         margins.append(semi - sup.score(X_test, y_test))
     assert min(margins) > 0.02, margins  # measured 0.08, 0.10, 0.14
     assert np.mean(margins) >= 0.05, margins
+
+
+# ------------------------------------------------------------------ batched folds (issue 7)
+
+
+def _folds(X, y, n_folds=3, n_train=150, labeled_per_class=5, seed=0):
+    rng = np.random.RandomState(seed)
+    train, y_train = [], []
+    for _ in range(n_folds):
+        rows = np.sort(rng.permutation(len(X) - 100)[:n_train])
+        ys = np.full(n_train, -1)
+        for c in np.unique(y):
+            ys[np.flatnonzero(y[rows] == c)[:labeled_per_class]] = c
+        train.append(rows)
+        y_train.append(ys)
+    return train, y_train
+
+
+def test_fit_folds_with_one_fold_is_exactly_fit():
+    X, y, y_semi = _blobs(n=300)
+    tr, te = np.arange(200), np.arange(200, 300)
+    single = GANClassifier(random_state=1, **SMALL).fit(X[tr], y_semi[tr], eval_set=(X[te], y[te]))
+    [batched] = GANClassifier(random_state=1, **SMALL).fit_folds(X, [tr], [y_semi[tr]], [te], [y[te]])
+    assert np.array_equal(single.predict_proba(X), batched.predict_proba(X))
+    assert [r["test_accuracy"] for r in single.history_] == [r["test_accuracy"] for r in batched.history_]
+
+
+def test_fit_folds_reads_only_each_folds_training_rows_and_standardises_per_fold():
+    X, y, _ = _blobs(n=400)
+    X = X * 4 + 10
+    train, y_train = _folds(X, y)
+    poison = np.arange(300, 400)  # never a training row: read in training -> NaN -> error
+    X_poisoned = X.copy()
+    X_poisoned[poison] = 1e38
+    template = GANClassifier(random_state=0, **SMALL)
+    models = template.fit_folds(X_poisoned, train, y_train, [poison] * 3, [y[poison]] * 3,
+                                standardize=True)
+    assert not hasattr(template, "classes_")  # the template stays unfitted
+    for model, rows in zip(models, train):
+        assert all(math.isfinite(r["d_loss"]) for r in model.history_)
+        np.testing.assert_allclose(model.feature_mean_, X[rows].mean(0), rtol=1e-5)
+        np.testing.assert_allclose(model.feature_scale_, X[rows].std(0), rtol=1e-4)
+        assert model.discriminator_.hidden[0].weight.shape[0] == 1
+
+
+def test_fit_folds_accuracy_agrees_with_one_fold_at_a_time():
+    X, y, _ = _blobs(n=400, d=6, k=3, seed=3)
+    train, y_train = _folds(X, y, n_folds=3, labeled_per_class=3, seed=1)
+    test = np.arange(300, 400)
+    kw = {**SMALL, "epochs": 10}
+    batched, alone = [], []
+    for seed in (0, 1):
+        batched += [m.score(X[test], y[test]) for m in
+                    GANClassifier(random_state=seed, **kw).fit_folds(X, train, y_train)]
+        alone += [GANClassifier(random_state=10 * seed + f, **kw).fit(X[r], ys).score(X[test], y[test])
+                  for f, (r, ys) in enumerate(zip(train, y_train))]
+    assert abs(np.mean(batched) - np.mean(alone)) < 0.08, (batched, alone)
+    assert np.mean(batched) > 0.8, batched
+
+
+def test_fit_folds_rejects_unequal_folds_with_a_clear_error():
+    X, y, _ = _blobs(n=400)
+    train, y_train = _folds(X, y)
+    train[1], y_train[1] = train[1][:-1], y_train[1][:-1]
+    with pytest.raises(ValueError, match="same number of training rows"):
+        GANClassifier(**SMALL).fit_folds(X, train, y_train)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the message shown without a GPU")
+def test_cuda_without_a_gpu_says_so():
+    X, _, y_semi = _blobs()
+    with pytest.raises(ValueError, match="no CUDA device"):
+        GANClassifier(**{**SMALL, "device": "cuda"}).fit(X, y_semi)

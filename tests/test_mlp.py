@@ -13,6 +13,16 @@ from mrbench.nets import Discriminator
 SMALL = dict(hidden=(32, 16), epochs=10, device="cpu")
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_torch_thread():
+    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
+    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _data(n=150, d=5, k=3, seed=0):
     rng = np.random.RandomState(seed)
     y = np.arange(n) % k
@@ -38,7 +48,10 @@ def test_uses_the_gans_network():
 @pytest.mark.parametrize("loss", ["mse", "cross_entropy"])
 def test_learns_separable_data_with_either_loss(loss):
     X, y = _data()
-    mlp = MLPClassifier(loss=loss, random_state=0, **{**SMALL, "epochs": 30}).fit(X, y, eval_set=(X, y))
+    calls = []
+    mlp = MLPClassifier(loss=loss, random_state=0, **{**SMALL, "epochs": 30}).fit(
+        X, y, eval_set=(X, y), epoch_callback=lambda e, n, logs: calls.append(e))
+    assert calls == list(range(1, 31))
     assert mlp.score(X, y) > 0.9
     assert set(mlp.history_[0]) == {"epoch", "loss", "train_accuracy", "test_accuracy", "seconds"}
     assert len(mlp.history_) == 30 and mlp.n_iter_ == 30
@@ -94,3 +107,18 @@ def test_bfloat16_and_paper_sized_network():
     assert mlp.discriminator_.hidden[0].weight.shape == (1, 1200, 1000)
     assert math.isfinite(mlp.history_[0]["loss"])
     assert mlp.predict(X).shape == (40,)
+
+
+def test_fit_folds_one_fold_is_fit_and_folds_standardise_on_their_own_rows():
+    X, y = _data(n=200)
+    X = X * 3 + 5
+    tr = np.arange(120)
+    single = MLPClassifier(random_state=2, **SMALL).fit(X[tr], y[tr])
+    [batched] = MLPClassifier(random_state=2, **SMALL).fit_folds(X, [tr], [y[tr]])
+    assert np.array_equal(single.predict_proba(X), batched.predict_proba(X))
+    folds = [np.arange(0, 120), np.arange(80, 200)]
+    models = MLPClassifier(random_state=0, **{**SMALL, "epochs": 30}).fit_folds(
+        X, folds, [y[r] for r in folds], standardize=True)
+    for model, rows in zip(models, folds):
+        np.testing.assert_allclose(model.feature_mean_, X[rows].mean(0), rtol=1e-5)
+        assert model.score(X, y) > 0.9

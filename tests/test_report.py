@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from mlflow.entities import ViewType
+from mlflow.entities import Metric, Param, ViewType
 from mlflow.tracking import MlflowClient
 
 from mrbench import tracking
@@ -61,17 +61,17 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
     run = tracking.start_run(exp_id, name, tags)
     params = tracking.flatten(cfg)
     params.update({"model": model, "modality": modality, "protocol": protocol, "n_folds": str(len(correct))})
-    tracking.log_params(run, params)
     n_test = N_TEST[protocol]
     accs = [k / n_test for k in correct]
     c = tracking.client()
     if status != "FINISHED":
+        tracking.log_params(run, params)
         tracking.end_run(run, status, None if status == "RUNNING" else "RuntimeError: boom")
         return run
-    from mlflow.entities import Metric
-
+    # The runner logs params, per-fold and summary metrics in separate calls; one batch stores the same.
     now = int(time.time() * 1000)
-    c.log_batch(run, metrics=[Metric("fold_accuracy", a, now, k) for k, a in enumerate(accs)] + [
+    c.log_batch(run, params=[Param(k, v) for k, v in params.items()], metrics=[
+        Metric("fold_accuracy", a, now, k) for k, a in enumerate(accs)] + [
         Metric(k, v, now, 0) for k, v in {"accuracy_mean": np.mean(accs), "accuracy_std": np.std(accs),
                                           "n_folds": len(accs), "fit_time_mean": 0.1, "predict_time_mean": 0.01,
                                           "wall_time": 0.5 * len(accs)}.items()])
@@ -155,7 +155,7 @@ def _fill(exp_id):
         if (t, model, modality, value) == SUPERSEDED:
             facts["runs"]["superseded_old"] = log_grid_point(exp_id, correct=_correct(20, protocol, rng), **kw)
             time.sleep(0.01)  # the rerun starts later
-        run = log_grid_point(exp_id, correct=correct, children=(t == 1 and value == "1"), **kw)
+        run = log_grid_point(exp_id, correct=correct, children=(t == 1 and value == "1" and modality == "force"), **kw)
         facts["runs"][(t, model, modality, value)] = run
         if t == 1:
             facts["gan_correct"][(modality, float(value))] = correct
@@ -238,7 +238,7 @@ def test_layout_matches_the_papers_table_cell_by_cell(report, table):
                     n = 6 if protocol == "kfold6" else 12
                     assert cell["n"] == n and f"(n={n})" in text and text.startswith(f"{cell['mean']:.1f} ±")
                     assert cell["difference"] == pytest.approx(cell["mean"] - ref)
-                    assert f"Δ {cell['difference']:+.1f}" in text
+                    assert f"Δ {round(cell['difference'], 1) + 0.0:+.1f}" in text
                     lo, hi = cell["ci95_low"], cell["ci95_high"]
                     assert lo < cell["mean"] < hi
 
@@ -322,7 +322,7 @@ def test_paired_tests_are_marked(report):
                & (res["value"] == "1")].iloc[0]
     assert cell["mark"] == "*"
     row = [r for r in _md_table(paths.markdown.read_text(), 2)[0] if r[0] == "SVM" and r[1] == "force + temperature"]
-    assert re.match(r"^[\d.]+ ± [\d.]+ \(n=6\)\*<br>", row[0][2])
+    assert re.match(r"^[\d.]+ ± [\d.]+ \(n=6\)\\\*<br>", row[0][2])  # Markdown-escaped *
     assert "Nadeau-Bengio" in paths.markdown.read_text() and "sign-flip" in paths.markdown.read_text()
 
 
@@ -371,7 +371,7 @@ def test_profile_choice_and_cli(report, capsys, monkeypatch):
     paths, facts, res = report
     monkeypatch.setenv("MLFLOW_TRACKING_URI", facts["uri"])
     out = facts["tmp"] / "quick"
-    assert report_main(["--profile", "quick", "--out", str(out), "--no-mlflow"]) == 0
+    assert report_main(["--profile", "quick", "--out", str(out), "--no-mlflow", "--no-figures"]) == 0
     q = pd.read_csv(out / "results.csv", dtype={"value": str})
     assert (q["n"] > 0).sum() == 1 and set(q["profile"]) == {"quick"}
     assert "wrote" in capsys.readouterr().out
@@ -382,6 +382,10 @@ def test_profile_choice_and_cli(report, capsys, monkeypatch):
 
 def test_empty_or_missing_experiment_says_where_and_how(report):
     paths, facts, res = report
+    nowhere = f"sqlite:///{facts['tmp']}/none/mlflow.db"
+    with pytest.raises(ReportError, match=r"no MLflow store at sqlite:///.*/none/mlflow.db.*make tables"):
+        compile_report(out=facts["tmp"] / "x", tracking_uri=nowhere)
+    assert not (facts["tmp"] / "none").exists()
     with pytest.raises(ReportError, match=r"no experiment 'nope' in the MLflow store sqlite:///.*make tables"):
         compile_report("nope", out=facts["tmp"] / "x", tracking_uri=facts["uri"], log_to_mlflow=False)
     MlflowClient(facts["uri"]).create_experiment("empty", artifact_location=(facts["tmp"] / "e").as_uri())

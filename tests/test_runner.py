@@ -28,7 +28,7 @@ def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
     assert tags["data.source"] == "simulated" and tags["model"] == "svm" and tags["profile"] == "smoke"
     for t in ("data.fingerprint", "git.commit", "device", "versions.torch", "code.version"):
         assert tags[t]
-    assert run.data.params["labeled_pct"] == "100.0" and run.data.params["modality.name"] == "force_temperature"
+    assert run.data.params["labeled_pct"] == "100" and run.data.params["modality.name"] == "force_temperature"
     hist = c.get_metric_history(res.run_id, "fold_accuracy")
     assert len(hist) == 2 and len({m.step for m in hist}) == 2
     assert run.data.metrics["accuracy_mean"] == pytest.approx(np.mean(res.accuracies))
@@ -132,3 +132,43 @@ def test_semi_supervised_models_get_unlabeled_rows_and_supervised_do_not(store, 
     from baselines import is_semi_supervised
 
     assert not is_semi_supervised(est)
+
+
+def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, make_cfg):
+    """`batch_folds=true`: the GAN trains both folds as one stacked model via fit_folds."""
+    import mrbench.gan as gan
+
+    calls = []
+    real = gan.GANClassifier.fit_folds
+
+    def spy(self, X, train_rows, y_train, *args, **kwargs):
+        calls.append([np.asarray(r) for r in train_rows])
+        return real(self, X, train_rows, y_train, *args, **kwargs)
+
+    gan.GANClassifier.fit_folds = spy
+    try:
+        cfg = make_cfg("model=gan", "batch_folds=true", "labeled_pct=50", "profile.estimator_params.epochs=2")
+        res = runner.run(cfg, model_name="gan")
+    finally:
+        gan.GANClassifier.fit_folds = real
+    assert res.status == "FINISHED" and len(res.accuracies) == 2
+    assert len(calls) == 1 and len(calls[0]) == 2
+    from mrbench.protocols import make_folds
+
+    windows, _ = runner.load_features(cfg)
+    folds = make_folds(windows.y, windows.groups, "kfold6", 50, 0, max_folds=2)
+    for rows, fold in zip(calls[0], folds):
+        assert not np.isin(rows, fold.test).any()
+        assert np.array_equal(np.sort(rows), fold.train)
+
+
+def test_table6_pool_keeps_the_paper_epoch_length(store, make_cfg):
+    from mrbench.protocols import make_folds
+
+    cfg = make_cfg("model=gan", "labeled_pct=50", "unlabeled_per_class=2")
+    windows, _ = runner.load_features(cfg)
+    fold = make_folds(windows.y, windows.groups, "kfold6", 50, 0, unlabeled_per_class=2)[0]
+    est = runner.build_estimator(cfg.model, 0, dict(cfg.profile.estimator_params), "cpu")
+    runner.keep_paper_epoch_length(est, fold)
+    assert len(fold.train) < fold.fold_size
+    assert est.iterations_per_epoch == fold.fold_size // est.batch_size

@@ -50,12 +50,12 @@ SUBSTANCES: dict[str, Substance] = {
     "plywood": Substance(0.12, 545, 1215, 8e9, (0.01, 0.03)),
     "bamboo": Substance(0.17, 700, 1200, 15e9, (0.01, 0.03)),
     # glasses
-    "soda_lime": Substance(1.0, 2500, 820, 66e9, (1e-3, 5e-3)),
+    "soda_lime": Substance(0.9, 2500, 820, 66e9, (1e-3, 5e-3)),
     "borosilicate": Substance(1.1, 2230, 840, 63e9, (1e-3, 5e-3)),
     # ceramics
     "porcelain": Substance(1.5, 2400, 1050, 72e9, (1e-3, 5e-3)),
-    "stoneware": Substance(1.4, 2500, 900, 60e9, (2e-3, 1e-2)),
-    "earthenware": Substance(1.0, 2150, 900, 40e9, (5e-3, 2e-2)),
+    "stoneware": Substance(1.6, 2500, 900, 60e9, (2e-3, 1e-2)),
+    "earthenware": Substance(1.3, 2250, 900, 40e9, (5e-3, 2e-2)),
     "terracotta": Substance(0.7, 1900, 850, 25e9, (1e-2, 3e-2)),
     # textiles (E = 0: no ringing modes, only a thump)
     "cotton": Substance(0.07, 450, 1300),
@@ -68,7 +68,7 @@ SUBSTANCES: dict[str, Substance] = {
     "water": Substance(0.6, 1000, 4180),
     "air": Substance(0.026, 1.2, 1005),
     "paint": Substance(0.2, 1200, 1500),
-    "glaze": Substance(1.0, 2500, 820),
+    "glaze": Substance(1.2, 2500, 820),
     "lacquer": Substance(0.2, 1200, 1500),
 }
 
@@ -175,27 +175,27 @@ _OBJECTS: tuple[ObjectSpec, ...] = (
     _O("wood_chopping_block", "oak", "solid", 0.20, 0.050, INF),
     # ceramic: glazed porcelain, stoneware, earthenware; unglazed terracotta (wood-like heat)
     _O("ceramic_mug", "porcelain", "shell", 0.04, 0.004, 0.04, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_dinner_plate", "porcelain", "plate", 0.13, 0.005, INF, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_bowl", "stoneware", "shell", 0.07, 0.006, 0.07, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_flower_pot", "terracotta", "shell", 0.07, 0.008, 0.07),
     _O("ceramic_floor_tile", "stoneware", "plate", 0.15, 0.008, INF),
     _O("ceramic_teapot", "stoneware", "shell", 0.07, 0.005, 0.07, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_vase", "earthenware", "shell", 0.05, 0.006, 0.05, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_serving_dish", "stoneware", "plate", 0.20, 0.007, INF, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_espresso_cup", "porcelain", "shell", 0.03, 0.004, 0.03, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_ramekin", "stoneware", "shell", 0.045, 0.006, 0.045, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_butter_dish", "earthenware", "plate", 0.10, 0.006, INF, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
     _O("ceramic_pie_dish", "stoneware", "plate", 0.13, 0.006, INF, coating="glaze",
-       coating_thickness=200e-6),
+       coating_thickness=100e-6),
 )
 
 OBJECT_SPECS: dict[str, ObjectSpec] = {o.name: o for o in _OBJECTS}

@@ -37,8 +37,7 @@ def _load_pickle(path: Path):
     try:
         with open(path, "rb") as f:
             return pickle.load(f, encoding="latin1")
-    except (pickle.UnpicklingError, EOFError, ValueError, TypeError, AttributeError,
-            ImportError, IndexError) as e:
+    except Exception as e:  # a damaged pickle can fail in any of a dozen ways
         raise MREODataError(
             f"{path}: not a readable processed pickle ({type(e).__name__}: {e}). Re-download "
             "or re-create it with the paper's processdata.py (or `python -m mrbench.data "

@@ -47,7 +47,7 @@ _MODE_RATIOS = {
     "solid": (1.0, 2.76, 5.40, 8.93),
     "textile": (1.0, 0.0, 0.0, 0.0),
 }
-_CHUNK = 256  # touches per microphone chunk (bounds temporaries, fixes the RNG streams)
+_CHUNK = 256  # touches per microphone chunk (bounds the float32 temporaries)
 
 
 @dataclass
@@ -113,8 +113,8 @@ def _object_params(specs: list[ObjectSpec], rng: np.random.Generator) -> dict[st
     textile = shape == "textile"
     filled = np.array([s.filled for s in specs])
     E = np.array([b.E for b in sub])
-    rho = np.array([b.rho for b in sub]) * rng.uniform(0.93, 1.07, n)
-    k = np.array([b.k for b in sub]) * _loguniform(rng, 0.85, 1.18, n)
+    rho = np.array([b.rho for b in sub]) * rng.uniform(0.95, 1.05, n)
+    k = np.array([b.k for b in sub]) * _loguniform(rng, 0.92, 1.09, n)
     c = np.array([b.c for b in sub])
     wall = np.array([s.wall for s in specs]) * rng.uniform(0.75, 1.3, n)
     size = np.array([s.size for s in specs]) * rng.uniform(0.85, 1.15, n)
@@ -127,19 +127,30 @@ def _object_params(specs: list[ObjectSpec], rng: np.random.Generator) -> dict[st
     p["coating"] = np.array([s.coating or "" for s in specs])
     p["coating_thickness"] = np.array([s.coating_thickness for s in specs]) * rng.uniform(
         0.6, 1.6, n)
-    # contact conductance: surface finish and hardness (SIMULATOR 2: 500-8000 W/m2K)
-    p["h_c"] = np.where(textile, _loguniform(rng, 1500, 5000, n), _loguniform(rng, 500, 8000, n))
+    # contact conductance (SIMULATOR 2: 500-8000 W/m2K) set by surface finish and hardness:
+    # smooth hard surfaces (metal, glass, glaze) conduct best, rough or matte ones least
+    smooth = (E > 20e9) & ((p["coating"] == "") | (p["coating"] == "glaze"))
+    smooth &= np.array([s.body != "terracotta" for s in specs])
+    rough = (E > 5e9) & ~smooth
+    vitreous = smooth & (E < 100e9) & (k < 5)  # glass and glaze: the smoothest of all
+    lo = np.select([textile, vitreous, smooth, rough], [1500, 5000, 2000, 500], 1000)
+    hi = np.select([textile, vitreous, smooth, rough], [5000, 8000, 8000, 3000], 5000)
+    p["h_c"] = _loguniform(rng, lo, hi)
     # contact chain (SIMULATOR 3): arm and holder 1000-2000 N/m, contact from wall bending
     k_bend = 20.0 * E * wall**3 / size**2
     k_c = np.where(textile, rng.uniform(300, 1000, n), np.clip(k_bend, 300, 2e5))
     k_c = np.where(filled, np.maximum(k_c * 5, 3000), k_c) * _loguniform(rng, 0.7, 1.4, n)
-    K_arm = rng.uniform(1000, 2000, n)
-    K_holder = rng.uniform(1000, 2000, n)
-    p["K_s"] = 1.0 / (1.0 / K_arm + 1.0 / K_holder + 1.0 / k_c)
+    K_holder = rng.uniform(1000, 2000, n)  # how firmly the other gripper holds it
+    p["K_obj"] = 1.0 / (1.0 / K_holder + 1.0 / k_c)  # the arm's own stiffness varies per touch
+    # moving mass: fingertip chain plus the part of the object and holder that moves with it
+    area_m2 = np.where(shape == "shell", 2 * np.pi * size * 2.5 * size + np.pi * size**2,
+                       size**2)
+    mass = np.where(textile, 0.1, rho * wall * area_m2)
+    p["m_eff"] = M_EFF + 0.5 * np.clip(mass, 0.02, 1.5)
     stiff = np.log10(k_c / 300) / np.log10(2e5 / 300)
-    p["zeta"] = np.clip(0.55 + 0.35 * (1 - stiff) + rng.normal(0, 0.08, n), 0.45, 0.97)
-    creep_lo = np.select([textile, E < 5e9, E < 20e9], [-0.12, -0.08, -0.05], -0.02)
-    creep_hi = np.select([textile, E < 5e9, E < 20e9], [-0.05, -0.02, 0.0], 0.03)
+    p["zeta"] = np.clip(0.55 + 0.35 * (1 - stiff) + rng.normal(0, 0.04, n), 0.45, 0.97)
+    creep_lo = np.select([textile, E < 5e9, E < 20e9], [-0.15, -0.10, -0.05], -0.01)
+    creep_hi = np.select([textile, E < 5e9, E < 20e9], [-0.08, -0.04, -0.01], 0.02)
     p["creep"] = rng.uniform(creep_lo, creep_hi)
     p["creep_tau"] = rng.uniform(0.5, 2.0, n)
     p["hardness"] = np.where(textile, 0.3, np.clip(k_c / 2e4, 0.4, 1.0))
@@ -165,11 +176,11 @@ def _object_params(specs: list[ObjectSpec], rng: np.random.Generator) -> dict[st
     amp = 1200.0 * (E_eff / 70e9) ** 0.25 * np.where(filled, 0.3, 1.0)
     p["mic_amp"] = np.where(textile, _loguniform(rng, 3, 30, n), amp * _loguniform(rng, 0.5, 2, n))
     # sensor sessions (SIMULATOR 5)
-    p["T_amb"] = rng.uniform(20, 26, n)
-    p["reheat"] = rng.uniform(0.5, 3.0, n)
+    p["T_amb"] = rng.uniform(22, 24, n)
+    p["reheat"] = rng.uniform(0.5, 2.0, n)
     p["rail_noise"] = rng.uniform(0.05, 0.2, n)
     p["taxel_noise"] = rng.uniform(0.02, 0.05, n)
-    p["taxel_drift"] = rng.uniform(0.05, 0.2, n) / 4.0  # N/s
+    p["taxel_drift"] = rng.uniform(0.05, 0.2, n) / 4.0 * rng.choice([-1, 1], n)  # N/s
     p["motor_noise"] = rng.uniform(5, 30, n)
     p["hum"] = rng.uniform(0, 10, n)
     p["dc"] = rng.uniform(-20, 20, n)
@@ -194,7 +205,7 @@ def _stamps(rng, n: int, count: int, hz: float, start: np.ndarray, jitter: float
     return start[:, None] + phase + k[None, :] + jit
 
 
-def _slab(p_obj, idx, area, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _slab(p_obj, idx, area) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Layered slab per touch: conductivity k, volumetric heat capacity and lateral loss
     per node (lateral spreading only in walls thinner than the 4-s heat depth)."""
     dx = _GRID
@@ -227,7 +238,7 @@ def _temperature(p_obj, idx, t_rel, T_obj, T_s0, T_amb, h_c, area) -> np.ndarray
     """Sensor temperature after contact onset (t_rel >= 0), exact solution of the linear
     sensor + slab network M dT/dt = b - K T via symmetric eigen-decomposition."""
     n = len(idx)
-    k, rc, lat = _slab(p_obj, idx, area, None)
+    k, rc, lat = _slab(p_obj, idx, area)
     N = k.shape[1]
     dx = _GRID[None, :]
     g = 1.0 / (dx[:, :-1] / (2 * k[:, :-1]) + dx[:, 1:] / (2 * k[:, 1:]))  # node i - i+1
@@ -347,11 +358,12 @@ def simulate(objects_per_material: int = 12, touches_per_object: int = 100,
 
     # --- per-touch nuisance
     v = rng.uniform(0.05, 0.10, n)  # approach speed, m/s
-    K_s = po["K_s"][idx]
-    omega = np.sqrt(K_s / M_EFF)
+    K_arm = rng.uniform(1200, 1800, n)  # joint gains over the arm's posture (SIMULATOR 3)
+    K_s = 1.0 / (1.0 / K_arm + 1.0 / po["K_obj"][idx])
+    omega = np.sqrt(K_s / po["m_eff"][idx])
     zeta = po["zeta"][idx]
     curved = po["curved"][idx]
-    offset = po["offset_mean"][idx] + rng.normal(0, 0.7e-3, n) * np.where(curved, 2.0, 1.0)
+    offset = po["offset_mean"][idx] + rng.normal(0, 0.35e-3, n) * np.where(curved, 2.0, 1.0)
     loss = np.clip((np.abs(offset) - 3.5e-3) / 7e-3, 0, 0.5)
     R = po["radius"][idx]
     F_nom = K_s * 0.0115
@@ -382,7 +394,7 @@ def simulate(objects_per_material: int = 12, touches_per_object: int = 100,
     forces = []
     for share in (frac0, 1 - frac0):
         sig = F * share[:, None] + rng.normal(0, 0.03, (n, 1))
-        sig = sig + po["taxel_drift"][idx, None] * tf * rng.choice([-1, 1], (n, 1))
+        sig = sig + po["taxel_drift"][idx, None] * tf
         sig = sig + rng.normal(0, 1, (n, Tf)) * po["taxel_noise"][idx, None]
         forces.append((np.round(sig * 600) / 600).astype(np.float32))
 
@@ -392,9 +404,9 @@ def simulate(objects_per_material: int = 12, touches_per_object: int = 100,
     T_amb = po["T_amb"][idx] + rng.normal(0, 0.3, n)
     T_obj = T_amb + po["reheat"][idx] * (1 - np.exp(-touch / 25.0)) + rng.normal(0, 0.2, n)
     T_s0 = T_SET + np.clip(rng.normal(0, 0.2, n), -0.5, 0.5)
-    h_c = po["h_c"][idx] * np.exp(rng.normal(0, 0.2, n))
+    h_c = po["h_c"][idx] * np.exp(rng.normal(0, 0.3, n))
     area = np.minimum(A_PAD, np.pi * np.cbrt(3 * F_nom * np.minimum(R, 1.0) / (4 * E_PAD)) ** 2)
-    area = area * rng.uniform(0.6, 1.0, n)
+    area = area * rng.uniform(0.35, 1.0, n)
     t_rel = temperature_time - onset[:, None]
     temp = np.empty((n, Tt))
     for lo in range(0, n, 1024):  # bounded [chunk, Tt, nodes] temporaries
@@ -414,12 +426,14 @@ def simulate(objects_per_material: int = 12, touches_per_object: int = 100,
     pulse = po["pulse"][idx] * rng.uniform(0.8, 1.25, n)
     hit = rng.uniform(0, 1, (n, 1))
     weights = (0.3 + np.abs(np.cos(np.pi * np.arange(1, 5) * hit))) / np.sqrt(np.arange(1, 5))
-    amp = po["mic_amp"][idx] * rng.uniform(0.5, 1.5, n) * (v / 0.075) ** 1.2
+    # glancing or damped hits happen: the excitation varies over an order of magnitude
+    amp = po["mic_amp"][idx] * _loguniform(rng, 0.15, 1.5, n) * (v / 0.075) ** 1.2
     A = amp[:, None] * weights / (1 + (f * pulse[:, None]) ** 2)
     A = np.where((ratios > 0) & (f < 15000), A, 0.0)
     mic = dict(rate=rng.uniform(MIC_HZ - 500, MIC_HZ + 500, n), f=f, eta=eta, A=A,
                pulse=pulse, thump=0.3 * amp, hum_phase=rng.uniform(0, 2 * np.pi, n),
-               latency=latency, noise=po["motor_noise"][idx], hum=po["hum"][idx],
+               latency=latency, noise=po["motor_noise"][idx] * rng.uniform(0.6, 1.6, n),
+               hum=po["hum"][idx],
                dc=po["dc"][idx])
     mic_t, mic_y = _microphone(mic, contact_at, np.random.default_rng(mic_ss))
     return RawRecordings(

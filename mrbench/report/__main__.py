@@ -18,6 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", default=None, help="paper | quick | smoke (default: the one with most runs)")
     ap.add_argument("--source", default=None, help="simulated | mreo (default: the one with most runs)")
     ap.add_argument("--no-mlflow", action="store_true", help="do not log the report as an MLflow run")
+    ap.add_argument("--no-figures", action="store_true", help="tables only (faster)")
     args = ap.parse_args(argv)
     for noisy in ("mlflow", "alembic", "urllib3"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
@@ -27,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         paths = compile_report(args.experiment, args.out, args.profile, args.source,
-                               log_to_mlflow=not args.no_mlflow)
+                               log_to_mlflow=not args.no_mlflow, make_figures=not args.no_figures)
     except ReportError as exc:
         print(f"mrbench.report: {exc}", file=sys.stderr)
         return 2

@@ -112,11 +112,12 @@ def _log_run(store: collect.Store, paths: ReportPaths, meta: Meta, n_runs: int) 
 
 def compile_report(experiment: str = "mrbench", out: str | Path = "reports", profile: str | None = None,
                    source: str | None = None, tracking_uri: str | None = None, log_to_mlflow: bool = True,
-                   reference: str = "gan") -> ReportPaths:
+                   reference: str = "gan", make_figures: bool = True) -> ReportPaths:
     """Compile the report from the store alone and return where it was written.
 
     `profile` / `source` pick the slice of the store (default: the one with the most finished
-    runs); `reference` is the model the others are tested against.
+    runs); `reference` is the model the others are tested against; `make_figures=False` writes
+    the tables only (a few seconds faster).
     """
     store = collect.open_store(experiment, tracking_uri)
     runs, notes = collect.choose_slice(collect.grid_runs(store), profile, source)
@@ -132,10 +133,20 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
         raise collect.ReportError(f"the {len(runs)} finished run(s) with profile={prof} source={src} in "
                                   f"{store.uri} fill none of the paper's tables (no `tables` tag naming 1-6); "
                                   f"{collect.FILL_HINT}")
+    placed = set(cells["run_id"].dropna())
+    unplaced = runs[~runs["run_id"].isin(placed)]
+    if len(unplaced):
+        untagged = int((unplaced["tables"].map(len) == 0).sum())
+        notes.append(f"{len(unplaced)} finished run(s) of this slice are not in any table: {untagged} without a "
+                     f"`tables` tag (run outside a table's sweep), {len(unplaced) - untagged} superseded by a newer "
+                     "run of the same cell")
     several = cells[cells["runs_found"] > 1]
     if len(several):
-        notes.append(f"{len(several)} cell(s) had several finished runs (e.g. rerun with force=true); the newest "
-                     "was used (its run id is in results.csv, `runs_found` counts them)")
+        which = "; ".join(f"table {r.table} {r.model} {r.modality} {r.value} ({r.runs_found} runs)"
+                          for r in several.head(5).itertuples())
+        more = f" and {len(several) - 5} more" if len(several) > 5 else ""
+        notes.append(f"{len(several)} cell(s) had several finished runs (e.g. rerun with force=true): {which}{more}; "
+                     "the newest was used (its run id is in results.csv, `runs_found` counts them)")
     comparisons = compare(runs, cells["run_id"].dropna(), folds, reference)
     cells = annotate(cells, comparisons)
     verdict = verdicts(cells, comparisons, runs, prof)
@@ -148,7 +159,7 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
     out.mkdir(parents=True, exist_ok=True)
     paths = ReportPaths(out, out / "tables.md", out / "tables.tex", out / "results.csv", out / "comparisons.csv",
                         out / "verdicts.csv", notes=notes)
-    paths.figures = _figures(store, cells, out / "figures", src, prof)
+    paths.figures = _figures(store, cells, out / "figures", src, prof) if make_figures else []
     pngs = [p.relative_to(out).as_posix() for p in paths.figures if p.suffix == ".png"]
     paths.markdown.write_text(document_markdown(cells, comparisons, verdict, lays, meta, pngs), encoding="utf-8")
     paths.latex.write_text(document_latex(cells, lays, meta), encoding="utf-8")

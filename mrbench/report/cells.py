@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from mrbench.report.paper import AXIS_PARAM, Layout, value_key
-from mrbench.report.stats import corrected_ci, test_train_ratio
+from mrbench.report.stats import corrected_ci, split_ratio
 
 # results.csv: the columns the issue asks for, in this order, then provenance and the tests.
 RESULT_COLUMNS = [
@@ -91,7 +91,7 @@ def build_cells(runs: pd.DataFrame, layouts: dict[int, Layout], paper: pd.DataFr
         r = by_id.loc[run_id]
         acc = folds(run_id)
         x = 100 * np.asarray(acc.values if len(acc) else [r["accuracy_mean"]], dtype=float)
-        lo, hi = corrected_ci(x, test_train_ratio(r["protocol"], n_groups(r))) if len(acc) else (np.nan, np.nan)
+        lo, hi = corrected_ci(x, split_ratio(r["protocol"], n_groups(r))) if len(acc) else (np.nan, np.nan)
         stats_rows.append({"n": len(acc) if len(acc) else r["n_folds"], "mean": x.mean(),
                            "std": x.std() if len(x) > 1 else np.nan, "ci95_low": lo, "ci95_high": hi,
                            "data_source": r["source"], "profile": r["profile"], "seed": r["seed"],

@@ -38,6 +38,9 @@ class Store:
 def open_store(experiment: str = "mrbench", tracking_uri: str | None = None) -> Store:
     """Connect to the store (MLFLOW_TRACKING_URI, else the project's SQLite) and find the experiment."""
     uri = tracking_uri or tracking.tracking_uri()
+    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).exists():
+        raise ReportError(f"there is no MLflow store at {uri} (set MLFLOW_TRACKING_URI to read another); "
+                          f"{FILL_HINT}")  # checked first: opening a missing SQLite store would create it
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(experiment)
     if exp is None:

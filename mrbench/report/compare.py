@@ -69,6 +69,6 @@ def annotate(cells: pd.DataFrame, comparisons: pd.DataFrame) -> pd.DataFrame:
     c = comparisons.rename(columns={"baseline_run": "run_id", "p": "p_vs_reference", "q": "q_vs_reference"})
     c = c[["run_id", "test", "p_vs_reference", "q_vs_reference", "mark"]].drop_duplicates("run_id")
     out = cells.merge(c, on="run_id", how="left")
-    out["mark"] = out["mark"].fillna("")
-    out["test"] = out["test"].fillna("")
+    for col in ("mark", "test"):
+        out[col] = [v if isinstance(v, str) else "" for v in out[col]]
     return out

@@ -27,7 +27,7 @@ def save(fig, folder: Path, name: str) -> list[Path]:
     paths = []
     for ext in ("png", "pdf"):
         p = folder / f"{name}.{ext}"
-        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
+        fig.savefig(p, dpi=110 if ext == "png" else None)  # layouts are set when drawn
         paths.append(p)
     plt.close(fig)
     return paths
@@ -50,7 +50,9 @@ def _curves(ax, cells: pd.DataFrame, colors: dict, log_x: bool) -> None:
         if len(ref):
             ax.plot(ref["x"], ref["paper"], linestyle=":", marker="o", mfc="none", color=c, ms=6,
                     label=f"{model_label(model)} (paper)")
-    if log_x:
+    if log_x == "symlog":
+        ax.set_xscale("symlog", linthresh=40, linscale=0.5)
+    elif log_x:
         ax.set_xscale("log")
     xs = sorted(cells["value"].astype(float).unique())
     ax.set_xticks(xs, [f"{x:g}" for x in xs])
@@ -76,10 +78,13 @@ def _panels(cells: pd.DataFrame, key: str, title, xlabel: str, log_x: bool, supt
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=min(6, len(handles)),
-               fontsize=8, bbox_to_anchor=(0.5, -0.02 - 0.03 * (len(handles) > 6)))
+    ncol = min(6, len(handles))
+    legend_rows = int(np.ceil(len(handles) / max(ncol, 1)))
+    bottom = (0.28 * legend_rows + 0.1) / fig.get_figheight()
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=ncol, fontsize=8,
+               bbox_to_anchor=(0.5, 0.0), frameon=False)
     fig.suptitle(suptitle, fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     return fig
 
 
@@ -88,7 +93,7 @@ def labeled_fraction(cells: pd.DataFrame, protocol: str, source: str, profile: s
     if c.empty:
         return None
     return _panels(c, "modality", modality_label, "labeled (%)", True,
-                   f"Accuracy vs labeled fraction, {PROTOCOL_LABELS.get(protocol, protocol)} "
+                   f"Accuracy vs labeled fraction, {PROTOCOL_LABELS.get(protocol, protocol)}\n"
                    f"({data_title(source, profile)})")
 
 
@@ -97,20 +102,17 @@ def durations(cells: pd.DataFrame, source: str, profile: str):
     if c.empty:
         return None
     c["panel"] = [f"{modality_label(m)}|{a}" for m, a in zip(c["modality"], c["axis"])]
-    return _panels(c, "panel", lambda p: f"{p.split('|')[0]} ({AXIS_LABELS[p.split('|')[1]]})", "seconds", True,
-                   f"Accuracy vs contact duration, fully labeled (table 5; {data_title(source, profile)})")
+    return _panels(c, "panel", lambda p: f"{p.split('|')[0]}, {AXIS_LABELS[p.split('|')[1]]}", "seconds", True,
+                   f"Accuracy vs contact duration, fully labeled (table 5)\n({data_title(source, profile)})")
 
 
 def unlabeled_pool(cells: pd.DataFrame, source: str, profile: str):
     c = cells[cells["axis"] == "unlabeled_per_class"].copy()
     if c.empty:
         return None
-    fig = _panels(c, "modality", modality_label, "unlabeled touches per material (symlog)", False,
-                  f"Accuracy vs unlabeled pool size, 40 labeled per material (table 6; {data_title(source, profile)})")
-    for ax in fig.axes:
-        if ax.get_visible() and ax.has_data():
-            ax.set_xscale("symlog", linthresh=40)
-    return fig
+    return _panels(c, "modality", modality_label, "unlabeled touches per material", "symlog",
+                   f"Accuracy vs unlabeled pool size, 40 labeled per material (table 6)\n"
+                   f"({data_title(source, profile)})")
 
 
 def loo_objects(per_object: pd.DataFrame, source: str, profile: str):
@@ -121,7 +123,7 @@ def loo_objects(per_object: pd.DataFrame, source: str, profile: str):
     grid = grid.loc[sorted(grid.index)]
     cols = list(dict.fromkeys(per_object["run"]))
     grid = grid[cols]
-    fig, ax = plt.subplots(figsize=(1.0 + 0.45 * len(cols), 1.2 + 0.16 * len(grid)))
+    fig, ax = plt.subplots(figsize=(max(4.5, 1.0 + 0.45 * len(cols)), max(3.0, 1.2 + 0.16 * len(grid))))
     im = ax.imshow(100 * grid.to_numpy(), aspect="auto", cmap="RdYlGn", vmin=0, vmax=100)
     ax.set_yticks(range(len(grid)), grid.index, fontsize=6)
     ax.set_xticks(range(len(cols)), cols, rotation=60, ha="right", fontsize=6)
@@ -129,7 +131,7 @@ def loo_objects(per_object: pd.DataFrame, source: str, profile: str):
     for i in range(1, len(materials)):
         if materials[i] != materials[i - 1]:
             ax.axhline(i - 0.5, color="k", lw=0.6)
-    fig.colorbar(im, ax=ax, label="accuracy on the held-out object (%)", shrink=0.6)
+    fig.colorbar(im, ax=ax, label="accuracy on the held-out object (%)", fraction=0.03, pad=0.01)
     ax.set_title(f"Leave-one-object-out: which objects fail\n({data_title(source, profile).split(';')[0]})",
                  fontsize=9)
     fig.tight_layout()

@@ -33,7 +33,7 @@ EXACT_UP_TO = 16
 MONTE_CARLO_RESAMPLES = 200_000
 
 
-def test_train_ratio(protocol: str, n_groups: float | None = None) -> float:
+def split_ratio(protocol: str, n_groups: float | None = None) -> float:
     """n_test / n_train of one split: 1/5 for 6-fold, 1/(objects - 1) for leave-one-object-out."""
     if protocol == "loo":
         g = n_groups if n_groups and np.isfinite(n_groups) and n_groups > 1 else 72
@@ -111,5 +111,5 @@ def paired_test(a, b, protocol: str, n_groups: float | None = None) -> PairedRes
     mean = float(d.mean()) if len(d) else np.nan
     if protocol == "loo":
         return PairedResult("sign-flip permutation", len(d), mean, mean, sign_flip_test(d))
-    t, p = corrected_ttest(d, test_train_ratio(protocol, n_groups))
+    t, p = corrected_ttest(d, split_ratio(protocol, n_groups))
     return PairedResult("Nadeau-Bengio corrected t", len(d), mean, t, p)

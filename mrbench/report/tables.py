@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 import pandas as pd
 
 from mrbench.report.cells import EXTRA_COLUMNS, RESULT_COLUMNS
@@ -57,6 +56,8 @@ def _measured(c: pd.Series, tex: bool = False) -> str:
     mark = c.get("mark", "") or ""
     if tex and mark:
         mark = "$^{*}$" if mark == BETTER else "$^{\\dagger}$"
+    elif mark == BETTER:
+        mark = "\\*"  # a bare * would start Markdown emphasis
     n = f" ({c['n']})" if tex else f" (n={c['n']})"
     return f"{c['mean']:.1f}{std}{n}{mark}"
 
@@ -66,7 +67,12 @@ def _paper(c: pd.Series, tex: bool = False) -> str:
         return "" if tex else "not in paper"
     if pd.isna(c["difference"]):
         return f"{c['paper']:.1f}" if tex else f"paper {c['paper']:.1f}"
-    return f"{c['paper']:.1f}" if tex else f"paper {c['paper']:.1f}, Δ {c['difference']:+.1f}"
+    return f"{c['paper']:.1f}" if tex else f"paper {c['paper']:.1f}, Δ {_signed(c['difference'])}"
+
+
+def _signed(x: float) -> str:
+    """'+1.2' / '-0.3' / '+0.0' (never '-0.0')."""
+    return f"{round(float(x), 1) + 0.0:+.1f}"
 
 
 def _col_label(axis: str, value: str) -> str:
@@ -91,7 +97,7 @@ def _status(cells: pd.DataFrame, table: int) -> str:
 
 
 def legend(comparisons: pd.DataFrame) -> str:
-    return (f"{BETTER} the GAN is significantly better than this model on the same folds, {WORSE} significantly "
+    return (f"Marks: {BETTER} the GAN is significantly better than this model on the same folds, {WORSE} significantly "
             "worse (two-sided p < 0.05, unadjusted; q-values in the comparison table). Tests: stratified 6-fold, "
             "the Nadeau-Bengio corrected resampled t-test (training folds overlap, so a plain paired t-test is "
             "overconfident); leave-one-object-out, an exact or Monte-Carlo sign-flip test of the mean per-object "
@@ -119,7 +125,7 @@ def table_markdown(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
 def _tex(s: str) -> str:
     return (s.replace("\\", "\\textbackslash{}").replace("_", "\\_").replace("%", "\\%").replace("&", "\\&")
             .replace("#", "\\#").replace("Δ", "$\\Delta$").replace("±", "$\\pm$").replace("—", "---")
-            .replace("†", "$\\dagger$"))
+            .replace("†", "$\\dagger$").replace("<", "$<$").replace(">", "$>$"))
 
 
 def table_latex(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
@@ -145,7 +151,7 @@ def table_latex(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
             m, mod = _row_label(first["model"], first["protocol"], first["modality"], first["paper_row"])
             meas = [_measured(c, tex=True) for _, c in r.iterrows()]
             pap = [_paper(c, tex=True) for _, c in r.iterrows()]
-            dif = ["" if pd.isna(c["difference"]) else f"${c['difference']:+.1f}$" for _, c in r.iterrows()]
+            dif = ["" if pd.isna(c["difference"]) else f"${_signed(c['difference'])}$" for _, c in r.iterrows()]
             if r_i:
                 out.append("\\addlinespace")
             out.append(f"{_tex(m)} & {_tex(mod)} & " + " & ".join(meas) + " \\\\")
@@ -179,7 +185,8 @@ def comparisons_markdown(comparisons: pd.DataFrame) -> str:
                     tds.append(MISSING)
                     continue
                 r = by.loc[v]
-                tds.append(f"{r['difference']:+.1f}{r['mark']} (n={r['n']})<br>p={r['p']:.3g}, q={r['q']:.3g}")
+                mk = "\\*" if r["mark"] == BETTER else r["mark"]
+                tds.append(f"{_signed(r['difference'])}{mk} (n={r['n']})<br>p={r['p']:.3g}, q={r['q']:.3g}")
             lines.append(f"| {modality_label(mod)} | {model_label(base)} | {setting} | " + " | ".join(tds) + " |")
         lines.append("")
     return "\n".join(lines)
@@ -233,4 +240,5 @@ def results_frame(cells: pd.DataFrame) -> pd.DataFrame:
     extra = [c for c in EXTRA_COLUMNS + ["test", "p_vs_reference", "q_vs_reference", "mark"] if c in cells]
     out = cells[RESULT_COLUMNS + extra].copy()
     out["run_id"] = out["run_id"].fillna("")
+    out["seed"] = out["seed"].astype("Int64")
     return out

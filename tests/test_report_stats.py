@@ -1,0 +1,111 @@
+"""The report's statistics, paper data and verdict rules on constructed numbers (no store)."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats as sps
+
+from mrbench.report.paper import layouts, load_paper, modality_label, value_key
+from mrbench.report.stats import corrected_ci, corrected_ttest, paired_test, sign_flip_test, split_ratio
+from mrbench.report.verdicts import verdicts
+
+
+def test_paper_numbers_ship_as_package_data_with_the_papers_shapes():
+    paper = load_paper()
+    assert len(paper) == 149 and paper["accuracy"].between(40, 100).all()
+    shapes = {t: [(len(b.rows), len(b.columns)) for b in lay.blocks] for t, lay in layouts(paper).items()}
+    assert shapes == {1: [(7, 7)], 2: [(4, 7)], 3: [(2, 5)], 4: [(4, 5)], 5: [(3, 7), (1, 7)], 6: [(2, 7)]}
+    lay1 = layouts(paper)[1]
+    assert lay1.blocks[0].columns == ("1", "2", "4", "8", "16", "50", "100")
+    assert layouts(paper)[5].blocks[1].columns[-1] == "0.05"
+    assert modality_label("force_temperature_contact_mic") == "force + temperature + microphone"
+    assert value_key("0.50") == "0.5" and value_key(960) == "960"
+
+
+def test_corrected_t_test_clear_difference_is_significant_identical_is_not():
+    rng = np.random.default_rng(0)
+    b = 70 + rng.normal(0, 1, 6)
+    a = b + 5 + rng.normal(0, 0.5, 6)
+    t, p = corrected_ttest(a - b, split_ratio("kfold6"))
+    assert t > 0 and p < 0.01
+    assert corrected_ttest(b - b, 0.2) == (0.0, 1.0)
+    assert paired_test(b, b, "kfold6").p == 1.0
+
+
+def test_corrected_t_test_is_more_cautious_than_the_plain_paired_t_test():
+    rng = np.random.default_rng(1)
+    b = 80 + rng.normal(0, 1, 6)
+    a = b + 1 + rng.normal(0, 1, 6)
+    plain = sps.ttest_rel(a, b).pvalue
+    _, corrected = corrected_ttest(a - b, 1 / 5)
+    assert corrected > plain
+    # the variance factor (1/k + 1/5) vs 1/k: t shrinks by sqrt(1 + k/5)
+    t_plain = sps.ttest_rel(a, b).statistic
+    t_corr, _ = corrected_ttest(a - b, 1 / 5)
+    assert t_corr == pytest.approx(t_plain / np.sqrt(1 + 6 / 5))
+
+
+def test_noise_only_difference_is_not_significant():
+    rng = np.random.default_rng(2)
+    b = 75 + rng.normal(0, 2, 6)
+    a = b + rng.normal(0, 2, 6)
+    assert paired_test(a, b, "kfold6").p > 0.05
+    b = 70 + rng.normal(0, 15, 72)
+    a = b + rng.normal(0, 15, 72)
+    assert paired_test(a, b, "loo").p > 0.05
+
+
+def test_sign_flip_exact_and_monte_carlo():
+    assert sign_flip_test([1, 2, 3, 4, 5, 6]) == pytest.approx(2 / 64)  # only all-+ and all-- are as extreme
+    assert sign_flip_test(np.zeros(72)) == 1.0
+    d = np.array([3.0, -1.0, 2.0, 5.0, -0.5, 4.0, 1.0, 2.5, -2.0, 3.5])
+    ref = sps.permutation_test((d,), lambda x, axis: np.mean(x, axis=axis), permutation_type="samples",
+                               n_resamples=2 ** 10, vectorized=True).pvalue
+    assert sign_flip_test(d) == pytest.approx(ref)
+    rng = np.random.default_rng(3)
+    b = np.clip(70 + rng.normal(0, 20, 72), 0, 100)
+    a = np.clip(b + 8 + rng.normal(0, 5, 72), 0, 100)
+    res = paired_test(a, b, "loo")
+    assert res.test == "sign-flip permutation" and res.n == 72 and res.p < 0.001 and res.mean_diff > 0
+    assert sign_flip_test(a - b) == sign_flip_test(a - b)  # seeded: same answer every time
+    with pytest.raises(ValueError, match="same folds"):
+        paired_test(a, b[:5], "loo")
+
+
+def test_corrected_interval_is_wider_than_the_naive_one():
+    x = np.array([80.0, 82, 81, 79, 83, 80])
+    lo, hi = corrected_ci(x, 1 / 5)
+    naive = sps.t.interval(0.95, 5, loc=x.mean(), scale=sps.sem(x))
+    assert lo < naive[0] < x.mean() < naive[1] < hi
+    assert np.isnan(corrected_ci([80.0], 0.2)[0])
+
+
+def _paper_cells(shift_gan=0.0):
+    """A results frame whose measured means are the paper's own numbers (optionally shifted)."""
+    c = load_paper().rename(columns={"accuracy": "paper"})
+    c["mean"] = c["paper"] + np.where(c["model"] == "gan", shift_gan, 0.0)
+    c["n"], c["ci95_low"], c["ci95_high"] = 6, c["mean"] - 1, c["mean"] + 1
+    c["run_id"] = [f"r{i}" for i in range(len(c))]
+    runs = pd.DataFrame({"run_id": c["run_id"], "wall_time": 100.0, "device": "cuda:NVIDIA H100"})
+    empty = pd.DataFrame(columns=["protocol", "baseline", "labeled_pct", "mark"])
+    return c, empty, runs
+
+
+def test_the_papers_own_numbers_support_its_claims():
+    cells, comp, runs = _paper_cells()
+    v = verdicts(cells, comp, runs, "paper").set_index("claim")["status"]
+    assert list(v) == ["holds"] * 7, v
+
+
+def test_claims_fail_and_go_unmeasured_when_the_numbers_say_so():
+    cells, comp, runs = _paper_cells(shift_gan=-20)
+    v = verdicts(cells, comp, runs, "quick")["status"].tolist()
+    assert v[:5] == ["does not hold"] * 5 and v[6] == "not comparable"
+    cells, comp, runs = _paper_cells()
+    gone = (cells["table"] == 1) & (cells["modality"] == "force_temperature_contact_mic") & (cells["value"] == "8")
+    cells.loc[gone, ["n", "mean"]] = [0, np.nan]
+    cells = cells[~((cells["table"] == 4))]
+    v = verdicts(cells, comp, runs, "paper")
+    assert v["status"].iloc[0] == "not measured" and v["status"].iloc[5] == "not measured"
+    assert "89.4" in v["paper"].iloc[0]

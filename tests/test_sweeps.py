@@ -1,0 +1,153 @@
+"""Sweeps end to end through the real CLI (Hydra multirun): the store holds exactly the grid,
+a killed sweep resumes with nothing run twice or lost, and the joblib and submitit launchers
+record every point once."""
+from __future__ import annotations
+
+import itertools
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from mlflow.entities import ViewType
+from mlflow.tracking import MlflowClient
+
+ROOT = Path(__file__).resolve().parent.parent
+TABLE1 = set(itertools.product(
+    ["force", "temperature", "contact_mic", "force_temperature", "force_contact_mic", "temperature_contact_mic",
+     "force_temperature_contact_mic"], ["1", "2", "4", "8", "16", "50", "100"]))
+TABLE3 = set(itertools.product(["force_temperature", "force_temperature_contact_mic"],
+                               ["1", "4", "16", "50", "100"]))
+
+
+@pytest.fixture
+def env(tmp_path, empty_store_file):
+    (tmp_path / "mlruns").mkdir()
+    shutil.copy(empty_store_file, tmp_path / "mlruns" / "mlflow.db")
+    e = dict(os.environ, MRBENCH_HOME=str(tmp_path), MLFLOW_TRACKING_URI=f"sqlite:///{tmp_path}/mlruns/mlflow.db",
+             PYTHONPATH=str(ROOT / "tests"), PYTHONUNBUFFERED="1")
+    e.pop("MRBENCH_EXPERIMENT_ID", None)
+    return e
+
+
+def _cmd(tmp_path, *args):
+    return [sys.executable, "-m", "mrbench", "-m", f"hydra.sweep.dir={tmp_path}/multirun",
+            f"cache_dir={tmp_path}/cache", "profile=smoke", *args]
+
+
+def _parents(env, status=None):
+    c = MlflowClient(env["MLFLOW_TRACKING_URI"])
+    exps = {e.experiment_id: e.name for e in c.search_experiments()}
+    runs = c.search_runs(list(exps), "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL,
+                         max_results=5000)
+    assert all(exps[r.info.experiment_id] == "mrbench" for r in runs), "a run landed outside the mrbench experiment"
+    return [r for r in runs if status is None or r.info.status == status]
+
+
+def _cells(runs):
+    return Counter((r.data.params["modality.name"], r.data.params["labeled_pct"]) for r in runs)
+
+
+def test_table1_and_table3_sweeps_fill_exactly_their_grids(tmp_path, env):
+    out = subprocess.run(_cmd(tmp_path, "+experiment=table1"), cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "[grid 49/49]" in out.stderr
+    t1 = [r for r in _parents(env, "FINISHED") if r.data.tags["table"] == "1"]
+    assert _cells(t1) == Counter({cell: 1 for cell in TABLE1})
+    assert all(r.data.tags["model"] == "gan" and r.data.tags["protocol"] == "kfold6" for r in t1)
+
+    out = subprocess.run(_cmd(tmp_path, "+experiment=table3"), cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    t3 = [r for r in _parents(env, "FINISHED") if r.data.tags["table"] == "3"]
+    assert _cells(t3) == Counter({cell: 1 for cell in TABLE3})
+    assert all(r.data.tags["protocol"] == "loo" and r.data.metrics["n_folds"] == 2 for r in t3)
+
+    # A second call finds everything finished: nothing runs twice.
+    again = subprocess.run(_cmd(tmp_path, "+experiment=table3"), cwd=ROOT, env=env, capture_output=True, text=True,
+                           timeout=600)
+    assert again.returncode == 0
+    assert again.stdout.count("already in the store, skipped") == 10
+    assert len(_parents(env)) == 59
+
+
+def _wait_for(predicate, timeout):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if predicate():
+            return True
+        time.sleep(0.5)
+    return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
+    # Longer GAN training per point so the kill lands inside a run.
+    args = ("+experiment=table3", "profile.estimator_params.epochs=40")
+    proc = subprocess.Popen(_cmd(tmp_path, *args), cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        def running_after_some_finished():
+            try:
+                runs = _parents(env)
+            except Exception:
+                return False
+            return (sum(r.info.status == "FINISHED" for r in runs) >= 2
+                    and any(r.info.status == "RUNNING" for r in runs))
+        assert _wait_for(running_after_some_finished, 300), "the sweep never got going"
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    before = _parents(env)
+    finished_before = {r.info.run_id for r in before if r.info.status == "FINISHED"}
+    assert any(r.info.status in ("RUNNING", "KILLED") for r in before)
+
+    out = subprocess.run(_cmd(tmp_path, *args), cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    after = _parents(env)
+    finished = [r for r in after if r.info.status == "FINISHED"]
+    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3}), "a point was lost or run twice"
+    assert finished_before <= {r.info.run_id for r in finished}, "a finished point was rerun"
+    killed = [r for r in after if r.info.status == "KILLED"]
+    assert len(killed) == 1 and "killed" in killed[0].data.tags["mrbench.error"].lower() or \
+        "interrupted" in killed[0].data.tags["mrbench.error"].lower()
+    assert not [r for r in after if r.info.status == "RUNNING"]
+
+
+def test_joblib_launcher_with_two_workers_records_each_point_once(tmp_path, env):
+    out = subprocess.run(_cmd(tmp_path, "+experiment=table3", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"),
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    finished = _parents(env, "FINISHED")
+    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3})
+    assert len(_parents(env)) == 10
+
+
+def test_submitit_local_launcher_records_each_point(tmp_path, env):
+    out = subprocess.run(_cmd(tmp_path, "model=svm", "labeled_pct=4,100", "hydra/launcher=submitit_local",
+                              "hydra.launcher.timeout_min=10"),
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    finished = _parents(env, "FINISHED")
+    assert sorted(r.data.params["labeled_pct"] for r in finished) == ["100", "4"]
+
+
+def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, env):
+    conf = tmp_path / "extra_conf" / "model"
+    conf.mkdir(parents=True)
+    (conf / "exploding.yaml").write_text("_target_: spy_models.ExplodingClassifier\n")
+    out = subprocess.run(_cmd(tmp_path, f"hydra.searchpath=[file://{tmp_path}/extra_conf]", "model=exploding,svm"),
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "recorded as FAILED" in out.stderr
+    runs = _parents(env)
+    status = {r.data.tags["model"]: r.info.status for r in runs}
+    assert status == {"exploding": "FAILED", "svm": "FINISHED"}
