@@ -68,6 +68,7 @@ class MRBenchConfig:
     device: str = "auto"
     batch_folds: str = "auto"
     threads: Optional[int] = None
+    fold_jobs: Optional[str] = "auto"
     experiment_name: str = "mrbench"
     cache_dir: str = ".cache/mrbench"
 

@@ -60,8 +60,9 @@ def main(argv: list[str] | None = None) -> int:
         from mrbench.report import compile_report
 
         paths = compile_report(profile=args.profile, source="mreo" if args.data == "mreo" else "simulated")
-        for p in paths:
+        for p in (paths.markdown, paths.latex, paths.results, *paths.figures):
             print(f"wrote {p}")
+        print(f"report logged to MLflow run {paths.run_id}")
     return 1 if failed else 0
 
 

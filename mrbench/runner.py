@@ -28,7 +28,7 @@ from mrbench.progress import Progress
 from mrbench.protocols import Fold, make_folds
 
 # Config keys that do not change a result: they are left out of the cache key.
-_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads")
+_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs")
 
 
 @dataclass
@@ -145,10 +145,10 @@ def fit_rows(est, fold: Fold, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return fold.train[keep], labels[keep]
 
 
-def _fit(est, X, y, progress: Progress, eval_set=None) -> None:
+def _fit(est, X, y, progress: Progress | None, eval_set=None) -> None:
     params = inspect.signature(est.fit).parameters
     kwargs = {}
-    if "epoch_callback" in params:
+    if progress is not None and "epoch_callback" in params:
         kwargs["epoch_callback"] = progress.epoch_callback
     if eval_set is not None and "eval_set" in params:
         kwargs["eval_set"] = eval_set
@@ -228,18 +228,46 @@ def _train_folds(cfg: DictConfig, folds: list[Fold], X: np.ndarray, y: np.ndarra
             progress.start_fold(i)
             yield f, est, X[f.test], len(rows_idx), int((labels != -1).sum()), fit_time
         return
+    jobs = fold_jobs(cfg, probe, folds)
+    if jobs > 1:
+        from joblib import Parallel, delayed
+
+        tasks = (delayed(_fit_one)(cfg.model, int(cfg.seed), overrides, cfg.device, X, y, f) for f in folds)
+        for i, out in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks)):
+            progress.start_fold(i)
+            yield out
+        return
     for i, fold in enumerate(folds):
         progress.start_fold(i)
-        est = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
-        keep_paper_epoch_length(est, fold)
-        rows_idx, labels = fit_rows(est, fold, y)
-        assert not np.isin(rows_idx, fold.test).any(), "a test row reached fit"
-        scaler = StandardScaler().fit(X[fold.train])
-        X_fit = scaler.transform(X[rows_idx]).astype(np.float32)
-        X_test = scaler.transform(X[fold.test]).astype(np.float32)
-        t_fit = time.perf_counter()
-        _fit(est, X_fit, labels, progress)
-        yield fold, est, X_test, len(rows_idx), int((labels != -1).sum()), time.perf_counter() - t_fit
+        yield _fit_one(cfg.model, int(cfg.seed), overrides, cfg.device, X, y, fold, progress)
+
+
+def fold_jobs(cfg: DictConfig, probe, folds: list[Fold]) -> int:
+    """Processes to fit folds in parallel: CPU baselines (no batched path of their own) use
+    the machine's cores; neural models manage their own threads, so they get one."""
+    choice = cfg.fold_jobs
+    if choice is None:
+        return 1
+    if str(choice) == "auto":
+        if hasattr(probe, "fit_folds"):
+            return 1
+        return max(1, min(len(folds), os.cpu_count() or 1))
+    return max(1, int(choice))
+
+
+def _fit_one(model_cfg, seed: int, overrides: dict, device: str, X: np.ndarray, y: np.ndarray, fold: Fold,
+             progress: Progress | None = None):
+    """Fit one fold's model on its training rows, standardised with their own statistics."""
+    est = build_estimator(model_cfg, seed, overrides, device)
+    keep_paper_epoch_length(est, fold)
+    rows_idx, labels = fit_rows(est, fold, y)
+    assert not np.isin(rows_idx, fold.test).any(), "a test row reached fit"
+    scaler = StandardScaler().fit(X[fold.train])
+    X_fit = scaler.transform(X[rows_idx]).astype(np.float32)
+    X_test = scaler.transform(X[fold.test]).astype(np.float32)
+    t_fit = time.perf_counter()
+    _fit(est, X_fit, labels, progress)
+    return fold, est, X_test, len(rows_idx), int((labels != -1).sum()), time.perf_counter() - t_fit
 
 
 def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) -> RunResult:

@@ -80,7 +80,7 @@ def test_no_test_row_ever_reaches_fit(store, make_cfg, protocol):
 def _spy_cfg(make_cfg, protocol):
     from omegaconf import OmegaConf
 
-    cfg = make_cfg(f"protocol={protocol}", "labeled_pct=50")
+    cfg = make_cfg(f"protocol={protocol}", "labeled_pct=50", "fold_jobs=1")
     OmegaConf.set_struct(cfg, False)
     cfg.model = OmegaConf.create({"_target_": "spy_models.SpyClassifier"})
     return cfg

@@ -76,6 +76,26 @@ def test_table1_and_table3_sweeps_fill_exactly_their_grids(tmp_path, env):
     assert again.stdout.count("already in the store, skipped") == 10
     assert len(_parents(env)) == 59
 
+    # The report compiles from this store alone: tables 1 and 3 full, the others missing.
+    import pandas as pd
+
+    from mrbench.report import compile_report
+
+    os.environ["MLFLOW_TRACKING_URI"] = env["MLFLOW_TRACKING_URI"]
+    try:
+        paths = compile_report(out=tmp_path / "reports", profile="smoke", source="simulated",
+                               tracking_uri=env["MLFLOW_TRACKING_URI"], make_figures=False, log_to_mlflow=False)
+    finally:
+        os.environ.pop("MLFLOW_TRACKING_URI")
+    res = pd.read_csv(paths.results)
+    filled = res.dropna(subset=["mean"])
+    assert set(filled.table) == {1, 3, 5}  # table 5's 4 s / 0.2 s cells are table 1's 100 % runs
+    assert len(res[(res.table == 1)]) == 49 and res[res.table == 1]["mean"].notna().all()
+    assert len(res[(res.table == 3)]) == 10 and res[res.table == 3]["mean"].notna().all()
+    assert res[res.table == 2]["mean"].isna().all()
+    md = paths.markdown.read_text()
+    assert "SIMULATED" in md and "—" in md
+
 
 def _wait_for(predicate, timeout):
     t0 = time.time()

@@ -103,7 +103,8 @@ def cmd_plot(a) -> int:
     fig.savefig(p1, dpi=110)
     plt.close(fig)
     S = mel_db(w.contact[picks]).reshape(len(picks), MEL["n_mels"], -1)
-    fig, ax = plt.subplots(1, len(picks), figsize=(3 * len(picks), 3), squeeze=False)
+    fig, ax = plt.subplots(1, len(picks), figsize=(3 * len(picks), 3.2), squeeze=False,
+                           constrained_layout=True)
     for j, i in enumerate(picks):
         im = ax[0, j].imshow(S[j], origin="lower", aspect="auto", vmin=-80, vmax=0,
                              extent=[-w.mic_seconds / 2, w.mic_seconds / 2, 0, MEL["n_mels"]])

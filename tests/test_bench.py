@@ -1,0 +1,96 @@
+"""bench.py: the work count, the grid it projects, and that speed never changes the method."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from mrbench import bench
+from mrbench.gan import GANClassifier
+
+SMALL = dict(disc_hidden=(64, 32), gen_hidden=(32, 32), noise_dim=16)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_torch_thread():
+    """Tiny networks gain nothing from threads on a shared 2-core machine."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _data(seed, k=6, d=12, n_train=360, n_test=240, labeled_per_class=3):
+    rs = np.random.RandomState(seed)
+    centers = rs.randn(k, d) * 1.1
+    y = rs.randint(k, size=n_train + n_test)
+    X = (centers[y] + rs.randn(len(y), d)).astype(np.float32)
+    X = (X - X.mean(0)) / X.std(0)
+    y_semi = np.full(n_train, -1)
+    for c in range(k):
+        y_semi[np.flatnonzero(y[:n_train] == c)[:labeled_per_class]] = c
+    return X[:n_train], y_semi, X[n_train:], y[n_train:]
+
+
+def test_flops_are_counted_from_the_layer_shapes():
+    # One hidden layer each, by hand: D 4->3->2 on 3B rows, G 1->2->4 on B rows, B = 1.
+    shape = dict(n_features=4, n_classes=2, disc_hidden=(3,), gen_hidden=(2,), noise_dim=1, batch=1)
+    g_fwd = 2 * (1 * 2 + 2 * 4)
+    d_step = g_fwd + 3 * 2 * (4 * 3 + 3 * 2) * 2 + 3 * 2 * (3 * 2)  # fwd + wgrad + dgrad(not 1st)
+    g_step = g_fwd + 2 * 2 * (4 * 3 + 3 * 2) + 2 * (4 * 3) + g_fwd + 2 * (2 * 4)
+    assert bench.flops_per_iteration(**shape) == d_step + g_step
+    assert bench.flops_per_iteration(**bench.PAPER) == pytest.approx(2.33665e9)
+
+
+def test_projection_counts_the_papers_grid_from_the_configs():
+    counts = {}
+    for profile in ("paper", "quick"):
+        jobs = bench.grid_trainings(profile)
+        counts[profile] = {m: sum(j["folds"] for j in jobs if j["model"] == m)
+                           for m in ("gan", "mlp", "svm")}
+        epochs = {j["epochs"] for j in jobs if j["model"] == "gan"}
+        assert epochs == ({100} if profile == "paper" else {4})
+    assert counts["paper"] == {"gan": 1266, "mlp": 804, "svm": 804}
+    assert counts["quick"] == {"gan": 242, "mlp": 88, "svm": 88}
+    widths = {j["n_features"] for j in bench.grid_trainings("paper")}
+    assert {400, 800, 1200, 2432, 3632, 128 * 94} <= widths  # 1 s of microphone: 12,032
+
+
+def test_optimised_path_has_the_reference_loops_accuracy():
+    """Same data and seeds: GANClassifier (float32 and the bfloat16 option) vs the literal loop."""
+    acc = {"reference": [], "float32": [], "bfloat16": []}
+    for seed in range(6):
+        X, y_semi, X_test, y_test = _data(seed)
+        predict = bench.reference_fit(X, y_semi, epochs=8, batch=20, seed=seed, **SMALL)
+        acc["reference"].append(np.mean(predict(X_test) == y_test))
+        for precision in ("float32", "bfloat16"):
+            gan = GANClassifier(epochs=8, batch_size=20, random_state=seed, device="cpu",
+                                precision=precision, **SMALL).fit(X, y_semi)
+            acc[precision].append(gan.score(X_test, y_test))
+    means = {k: float(np.mean(v)) for k, v in acc.items()}
+    assert means["reference"] > 0.75, acc
+    assert abs(means["float32"] - means["reference"]) < 0.05, acc
+    assert abs(means["bfloat16"] - means["float32"]) < 0.03, acc
+
+
+def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert bench.main(["--tiny", "--iterations", "3", "--repeats", "1", "--in-process",
+                       "--output", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert set(res["variants"]) == {"reference", "reference_1thread", "optimised_float32",
+                                    "optimised_bfloat16"}
+    for v in res["variants"].values():
+        assert v["ms_per_iteration"] > 0 and v["s_per_epoch"] > 0
+    assert res["variants"]["optimised_float32"]["matmul_peak_gflops"] > 0
+    assert res["keras_original"]["source"].endswith("not in this run")
+    assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
+    assert "speed-up" in capsys.readouterr().out
+
+
+def test_a_worker_process_reports_its_seconds():
+    spec = {"task": "train", "variant": "reference", "shape": bench.TINY, "iterations": 2,
+            "device": "cpu", "threads": 1}
+    r = bench.run_one(spec)
+    assert r["seconds"] > 0 and r["torch_threads"] == 1
