@@ -9,7 +9,7 @@ DATA ?= sim
 DATA_ROOT ?=
 PYTEST_ARGS ?=
 
-.PHONY: install test tables report ui server bench clean browser
+.PHONY: install test tables report ui server bench clean browser jemalloc
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -31,16 +31,26 @@ test: $(STAMP) browser
 clean:
 	rm -rf $(VENV) .pytest_cache
 
+# On 2 cores two single-thread worker processes beat one two-thread process (reports/bench.json).
+WORKERS_TABLES ?= 2
+OVERRIDES ?= hydra/launcher=joblib hydra.launcher.n_jobs=$(WORKERS_TABLES) threads=1 fold_jobs=1
+JEMALLOC := /usr/lib/x86_64-linux-gnu/libjemalloc.so.2
+PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
+
 # The paper's six tables: sweeps (finished grid points are skipped), then the report.
 #   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed
 tables: $(STAMP)
-	$(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(OVERRIDES)
+	$(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(OVERRIDES)
+
+# glibc malloc page-faults on the GAN's large temporaries; jemalloc removes that (optional).
+jemalloc:
+	@test -e $(JEMALLOC) || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libjemalloc2 >/dev/null)
 
 # Compile reports/ from the MLflow store alone (any MLFLOW_TRACKING_URI), running nothing.
 report: $(STAMP)
 	$(PY) -m mrbench.report
 
-bench: $(STAMP)
+bench: $(STAMP) jemalloc
 	$(PY) -m mrbench.bench
 
 # Browsing and sharing the MLflow store (mrbench/ui.py). Both print the runs-view URL.

@@ -48,6 +48,7 @@ class ProfileConfig:
     name: str = "paper"
     max_folds: dict = field(default_factory=lambda: {"kfold6": None, "loo": None})
     estimator_params: dict = field(default_factory=dict)
+    model_params: dict = field(default_factory=dict)
 
 
 @dataclass

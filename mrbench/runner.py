@@ -88,6 +88,14 @@ def run_key(cfg: DictConfig, model_name: str, data_fingerprint: str) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
+def profile_overrides(cfg: DictConfig, model_name: str) -> dict:
+    """The profile's budget for this model: `estimator_params`, then `model_params.<model>`."""
+    out = dict(cfg.profile.estimator_params or {})
+    per_model = OmegaConf.select(cfg, f"profile.model_params.{model_name}") or {}
+    out.update(dict(per_model))
+    return out
+
+
 def build_estimator(model_cfg: DictConfig, seed: int, overrides: dict, device: str):
     """Instantiate the model's `_target_`, then apply the profile's budget and the seed to
     whichever of those parameters the estimator (or an estimator nested in it) has."""
@@ -302,7 +310,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
         max_folds = (cfg.profile.max_folds or {}).get(cfg.protocol.name)
     folds = make_folds(y, groups, cfg.protocol.name, float(cfg.labeled_pct), int(cfg.seed),
                        unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds)
-    overrides = dict(cfg.profile.estimator_params or {})
+    overrides = profile_overrides(cfg, model_name)
     # Build once up front so a bad model config fails before a run is recorded.
     build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
 

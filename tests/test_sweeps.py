@@ -89,7 +89,7 @@ def test_table1_and_table3_sweeps_fill_exactly_their_grids(tmp_path, env):
         os.environ.pop("MLFLOW_TRACKING_URI")
     res = pd.read_csv(paths.results)
     filled = res.dropna(subset=["mean"])
-    assert set(filled.table) == {1, 3, 5}  # table 5's 4 s / 0.2 s cells are table 1's 100 % runs
+    assert set(filled.table) == {1, 3}  # a run fills only the tables whose sweeps asked for it
     assert len(res[(res.table == 1)]) == 49 and res[res.table == 1]["mean"].notna().all()
     assert len(res[(res.table == 3)]) == 10 and res[res.table == 3]["mean"].notna().all()
     assert res[res.table == 2]["mean"].isna().all()
