@@ -394,7 +394,7 @@ def grid_trainings(profile: str) -> list[dict]:
     """Every model training of the six tables under a profile: model, protocol, width, sizes.
 
     Read from conf/experiment/*.yaml (sweeps, model and protocol) and conf/profile/<profile>.yaml
-    (folds evaluated, epochs); dataset sizes are the paper's (7,200 touches, 72 objects).
+    (folds evaluated, epochs, per-model budgets); dataset sizes are the paper's (7,200 touches, 72 objects).
     """
     import yaml
 
@@ -402,6 +402,7 @@ def grid_trainings(profile: str) -> list[dict]:
     prof = yaml.safe_load((ROOT / "conf/profile" / f"{profile}.yaml").read_text())["profile"]
     max_folds = prof.get("max_folds") or {}
     epochs_override = (prof.get("estimator_params") or {}).get("epochs")
+    per_model = prof.get("model_params") or {}
     folds_of = {"kfold": ("kfold6", 6, 6000, 1200), "loo": ("loo", 72, 7100, 100)}
     jobs = []
     for path in sorted((ROOT / "conf/experiment").glob("table*.yaml")):
@@ -425,7 +426,8 @@ def grid_trainings(profile: str) -> list[dict]:
                     else:
                         ft = TABLE5_FT_SECONDS[step]
                 model_cfg = yaml.safe_load((ROOT / "conf/model" / f"{model}.yaml").read_text())
-                epochs = epochs_override or model_cfg.get("epochs") or 100
+                epochs = ((per_model.get(model) or {}).get("epochs") or epochs_override
+                          or model_cfg.get("epochs") or 100)
                 jobs.append(dict(table=fixed.get("table"), model=model, folds=folds,
                                  n_features=_n_features(modality, ft, mic), n_train=n_train,
                                  n_test=n_test, n_labeled=min(n_train, 6 * int(10 * pct)),

@@ -17,6 +17,18 @@ ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _one_torch_thread():
+    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
+    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="session")
 def empty_store_file(tmp_path_factory) -> Path:
     """An initialised, empty SQLite store, made once: MLflow's schema migrations take ~7 s,

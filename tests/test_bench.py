@@ -49,8 +49,8 @@ def test_projection_counts_the_papers_grid_from_the_configs():
         jobs = bench.grid_trainings(profile)
         counts[profile] = {m: sum(j["folds"] for j in jobs if j["model"] == m)
                            for m in ("gan", "mlp", "svm")}
-        epochs = {j["epochs"] for j in jobs if j["model"] == "gan"}
-        assert epochs == ({100} if profile == "paper" else {4})
+        epochs = {m: {j["epochs"] for j in jobs if j["model"] == m} for m in ("gan", "mlp")}
+        assert epochs == ({"gan": {100}, "mlp": {100}} if profile == "paper" else {"gan": {1}, "mlp": {5}})
     assert counts["paper"] == {"gan": 1266, "mlp": 804, "svm": 804}
     assert counts["quick"] == {"gan": 242, "mlp": 88, "svm": 88}
     widths = {j["n_features"] for j in bench.grid_trainings("paper")}

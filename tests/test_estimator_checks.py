@@ -1,7 +1,6 @@
 """scikit-learn's own estimator checks on the GAN and the MLP (small networks for speed)."""
 
 import pytest
-import torch
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from baselines.mlp import MLPClassifier
@@ -12,16 +11,6 @@ SMALL_GAN = GANClassifier(
     random_state=0, device="cpu",
 )
 SMALL_MLP = MLPClassifier(hidden=(32, 16), epochs=15, batch_size=20, random_state=0, device="cpu")
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
-    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def expected_failed_checks(estimator):

@@ -20,16 +20,6 @@ SMALL = dict(disc_hidden=(32, 16), gen_hidden=(16, 16), noise_dim=8, batch_size=
              epochs=5, device="cpu")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
-    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def _blobs(n=200, d=6, k=3, seed=0, labeled_per_class=5):
     rng = np.random.RandomState(seed)
     centers = rng.randn(k, d) * 3

@@ -13,16 +13,6 @@ from mrbench.nets import Discriminator
 SMALL = dict(hidden=(32, 16), epochs=10, device="cpu")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny networks gain nothing from threads, and on a shared 2-core machine OpenMP's
-    spinning threads make them up to 30x slower; restore the caller's setting afterwards."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def _data(n=150, d=5, k=3, seed=0):
     rng = np.random.RandomState(seed)
     y = np.arange(n) % k
