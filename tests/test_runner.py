@@ -172,3 +172,18 @@ def test_table6_pool_keeps_the_paper_epoch_length(store, make_cfg):
     runner.keep_paper_epoch_length(est, fold)
     assert len(fold.train) < fold.fold_size
     assert est.iterations_per_epoch == fold.fold_size // est.batch_size
+
+
+def test_real_data_path_runs_end_to_end_and_is_tagged_as_such(store, make_cfg, tmp_path):
+    """Simulated touches exported in the real processed-file format go through `data=mreo`,
+    and the run says which data produced it."""
+    from mrbench.data.mreo import export_mreo
+
+    windows, _ = runner.load_features(make_cfg())
+    export_mreo(windows, tmp_path / "mreo")
+    cfg = make_cfg("data=mreo", f"data.root={tmp_path / 'mreo'}", "data.objects_per_material=2",
+                   "data.touches_per_object=6", "model=svm")
+    res = runner.run(cfg, model_name="svm")
+    run = MlflowClient(store).get_run(res.run_id)
+    assert run.data.tags["data.source"] == "mreo" and run.data.params["data.source"] == "mreo"
+    assert len(res.accuracies) == 2
