@@ -20,6 +20,7 @@ device: auto                # cpu | cuda | auto, for models that take it
 batch_folds: auto           # train all folds as one batched model where the model offers it (auto: on a GPU)
 threads: null               # torch threads for this process (null: torch's default)
 fold_jobs: auto             # processes fitting folds in parallel for CPU baselines (auto: one per core; 1: serial)
+stale_hours: 12             # a RUNNING run from another host with no heartbeat for this long is dead
 experiment_name: mrbench    # MLflow experiment
 cache_dir: .cache/mrbench   # feature cache (keyed by data fingerprint, windows and modality set)
 

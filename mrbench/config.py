@@ -70,6 +70,7 @@ class MRBenchConfig:
     batch_folds: str = "auto"
     threads: Optional[int] = None
     fold_jobs: Optional[str] = "auto"
+    stale_hours: float = 12.0
     experiment_name: str = "mrbench"
     cache_dir: str = ".cache/mrbench"
 

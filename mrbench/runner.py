@@ -27,7 +27,8 @@ from mrbench.progress import Progress
 from mrbench.protocols import Fold, make_folds
 
 # Config keys that do not change a result: they are left out of the cache key.
-_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs")
+_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs",
+               "stale_hours")
 
 
 @dataclass
@@ -189,12 +190,16 @@ def _log_artifacts(run_id: str, cfg: DictConfig, title: str, rows: list[dict], f
             c.log_artifact(run_id, str(Path(tmp) / f))
 
 
-def _skip_or_clean(exp_id: str, key: str, force: bool):
-    """The finished run to reuse, if any; close runs that were killed so they get rerun."""
+def _skip_or_clean(exp_id: str, key: str, force: bool, stale_seconds: float):
+    """The run that makes this one unnecessary (finished, or still running in another live
+    process), if any; runs that were killed are closed as KILLED so they get rerun."""
     for r in tracking.find_runs(exp_id, key):
         status = r.info.status
-        if status == "RUNNING" and tracking.is_orphaned(r):
-            tracking.mark_killed(r, "its process died before it finished (killed); rerun")
+        if status == "RUNNING":
+            if tracking.is_orphaned(r, stale_seconds):
+                tracking.mark_killed(r, "its process died before it finished (killed); rerun")
+            elif not force:
+                return r
         elif status == "FINISHED" and not force:
             return r
     return None
@@ -293,7 +298,11 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
     name = run_name(cfg, model_name)
     key = run_key(cfg, model_name, windows.fingerprint)
 
-    done = _skip_or_clean(exp_id, key, bool(cfg.force))
+    done = _skip_or_clean(exp_id, key, bool(cfg.force), float(cfg.stale_hours) * 3600)
+    if done is not None and done.info.status == "RUNNING":
+        where = f"{done.data.tags.get(tracking.HOST_TAG)} pid {done.data.tags.get(tracking.PID_TAG)}"
+        return RunResult(done.info.run_id, done.info.run_name, status="RUNNING", skipped=True,
+                         error=f"already running in another process ({where}); not started twice")
     if done is not None:
         if cfg.table is not None:
             tables = set(filter(None, done.data.tags.get("tables", "").split(",")))
@@ -355,6 +364,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
             tracking.log_curves(child, list(getattr(est, "history_", []) or []))
             tracking.log_metrics(parent, {"fold_accuracy": acc}, step=fold.index)
             tracking.end_run(child)
+            tracking.heartbeat(parent)
             fold_rows.append({"fold": fold.index, "test_group": fold.test_group, "accuracy": acc,
                               "n_test": len(fold.test), "n_train": n_fit, "n_labeled": n_labeled,
                               "fit_time": fit_time})

@@ -32,6 +32,7 @@ KEY_TAG = "mrbench.key"
 ERROR_TAG = "mrbench.error"
 HOST_TAG = "mrbench.host"
 PID_TAG = "mrbench.pid"
+HEARTBEAT_TAG = "mrbench.heartbeat"
 EXPERIMENT_ENV = "MRBENCH_EXPERIMENT_ID"
 GRID_TOTAL_ENV = "MRBENCH_GRID_TOTAL"
 
@@ -189,10 +190,16 @@ def start_run(exp_id: str, name: str, tags: dict[str, str], parent_id: str | Non
     all_tags = dict(tags)
     all_tags[HOST_TAG] = socket.gethostname()
     all_tags[PID_TAG] = str(os.getpid())
+    all_tags[HEARTBEAT_TAG] = str(int(time.time()))
     if parent_id:
         all_tags["mlflow.parentRunId"] = parent_id
     run = client().create_run(exp_id, run_name=name, tags=all_tags)
     return run.info.run_id
+
+
+def heartbeat(run_id: str) -> None:
+    """Mark a run as still alive, so workers on other hosts can tell it from a dead one."""
+    client().set_tag(run_id, HEARTBEAT_TAG, str(int(time.time())))
 
 
 def end_run(run_id: str, status: str = "FINISHED", error: str | None = None) -> None:
@@ -223,11 +230,16 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def is_orphaned(run) -> bool:
-    """A RUNNING run whose process on this host is gone (killed with SIGKILL, machine crash)."""
+def is_orphaned(run, stale_seconds: float) -> bool:
+    """A RUNNING run that will never finish: on this host its process is gone (SIGKILL,
+    crash); on another host (a SLURM job) its heartbeat is older than `stale_seconds`."""
     tags = run.data.tags
     if tags.get(HOST_TAG) != socket.gethostname():
-        return False
+        try:
+            beat = float(tags.get(HEARTBEAT_TAG, "0"))
+        except ValueError:
+            beat = 0.0
+        return time.time() - beat > stale_seconds
     try:
         pid = int(tags.get(PID_TAG, "-1"))
     except ValueError:
@@ -253,5 +265,5 @@ def mark_killed(run, reason: str) -> None:
 __all__ = [
     "RunStatus", "init_store", "experiment_id", "tracking_uri", "client", "StoreCallback",
     "flatten", "log_params", "log_metrics", "log_curves", "start_run", "end_run", "find_runs",
-    "is_orphaned", "mark_killed", "grid_size",
+    "is_orphaned", "mark_killed", "grid_size", "heartbeat",
 ]

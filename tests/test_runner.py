@@ -187,3 +187,41 @@ def test_real_data_path_runs_end_to_end_and_is_tagged_as_such(store, make_cfg, t
     run = MlflowClient(store).get_run(res.run_id)
     assert run.data.tags["data.source"] == "mreo" and run.data.params["data.source"] == "mreo"
     assert len(res.accuracies) == 2
+
+
+def _fake_running(cfg, model_name, tags):
+    """A RUNNING parent run with this grid point's key, as another worker would leave it."""
+    windows, _ = runner.load_features(cfg)
+    key = runner.run_key(cfg, model_name, windows.fingerprint)
+    exp = tracking.experiment_id(cfg.experiment_name)
+    run_id = tracking.start_run(exp, "elsewhere", {tracking.RUN_KIND_TAG: "grid_point", tracking.KEY_TAG: key})
+    for k, v in tags.items():
+        tracking.client().set_tag(run_id, k, v)
+    return run_id
+
+
+@pytest.mark.parametrize("host, pid, age_hours, expect", [
+    ("this", "parent", 0, "skipped"),        # a live process here is running it: not twice
+    ("other-node", "1", 1, "skipped"),       # another host, fresh heartbeat: still running there
+    ("other-node", "1", 30, "rerun"),        # another host, no heartbeat for 30 h: dead, rerun
+    ("this", "dead", 0, "rerun"),            # this host, process gone (SIGKILL): rerun
+])
+def test_running_points_are_not_started_twice_and_dead_ones_are_rerun(store, make_cfg, host, pid, age_hours,
+                                                                       expect):
+    import os
+    import socket
+    import time
+
+    cfg = make_cfg("model=svm")
+    pid_value = {"parent": str(os.getppid()), "dead": "999999", "1": "1"}[pid]
+    other = _fake_running(cfg, "svm", {
+        tracking.HOST_TAG: socket.gethostname() if host == "this" else host,
+        tracking.PID_TAG: pid_value,
+        tracking.HEARTBEAT_TAG: str(int(time.time() - age_hours * 3600))})
+    res = runner.run(cfg, model_name="svm")
+    status = MlflowClient(store).get_run(other).info.status
+    if expect == "skipped":
+        assert res.skipped and res.status == "RUNNING" and res.run_id == other and status == "RUNNING"
+        assert "not started twice" in res.summary()
+    else:
+        assert res.status == "FINISHED" and not res.skipped and status == "KILLED"
