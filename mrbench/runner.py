@@ -220,14 +220,13 @@ def load_features(cfg: DictConfig):
 
 
 def _train_folds(cfg: DictConfig, folds: list[Fold], X: np.ndarray, y: np.ndarray, overrides: dict,
-                 progress: Progress):
+                 progress: Progress, probe):
     """Yield (fold, fitted model, its test features, n fit rows, n labeled, fit seconds) per fold.
 
     One fold at a time by default; all folds as one batched model (`fit_folds`) where
     `use_batched_folds` says so. Either way, standardisation is fitted on the fold's training
     rows only, and a fold's model never sees its test rows.
     """
-    probe = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
     if use_batched_folds(probe, cfg, folds):
         keep_paper_epoch_length(probe, folds[0])
         fit_sets = [fit_rows(probe, f, y) for f in folds]
@@ -319,8 +318,9 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
     folds = make_folds(y, groups, cfg.protocol.name, float(cfg.labeled_pct), int(cfg.seed),
                        unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds)
     overrides = profile_overrides(cfg, model_name)
-    # Build once up front so a bad model config fails before a run is recorded.
-    build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
+    # Built up front so a bad model config fails before a run is recorded; it also decides
+    # how the folds are trained (batched, parallel processes or one by one).
+    probe = build_estimator(cfg.model, int(cfg.seed), overrides, cfg.device)
 
     axis, axis_value = axis_of(cfg)
     versions = provenance.package_versions()
@@ -348,7 +348,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
     n_classes = int(y.max()) + 1
     try:
         for i, (fold, est, X_test, n_fit, n_labeled, fit_time) in enumerate(
-                _train_folds(cfg, folds, X, y, overrides, progress)):
+                _train_folds(cfg, folds, X, y, overrides, progress, probe)):
             child = tracking.start_run(exp_id, f"{name} fold {fold.index}", {
                 tracking.RUN_KIND_TAG: "fold", "fold": str(fold.index), "test_group": fold.test_group,
                 "model": model_name}, parent_id=parent)

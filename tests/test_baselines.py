@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 from sklearn.calibration import CalibratedClassifierCV
@@ -22,14 +21,6 @@ from mrbench.gan import GANClassifier
 MODEL_DIR = Path(__file__).resolve().parents[1] / "conf" / "model"
 CONFIGS = sorted(MODEL_DIR.glob("*.yaml"))
 TINY_NETS = {"disc_hidden": [16, 8], "gen_hidden": [8, 8], "noise_dim": 4, "hidden": [16, 8]}
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def _tiny(seed=0, n=90, d=4, k=3):

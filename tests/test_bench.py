@@ -4,21 +4,11 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from mrbench import bench
 from mrbench.gan import GANClassifier
 
 SMALL = dict(disc_hidden=(64, 32), gen_hidden=(32, 32), noise_dim=16)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny networks gain nothing from threads on a shared 2-core machine."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def _data(seed, k=6, d=12, n_train=360, n_test=240, labeled_per_class=3):
