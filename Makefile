@@ -8,8 +8,9 @@ PROFILE ?= quick
 DATA ?= sim
 DATA_ROOT ?=
 PYTEST_ARGS ?=
+BENCH_ARGS ?=
 
-.PHONY: install test tables report ui server bench clean browser jemalloc
+.PHONY: install test tables report ui server bench clean browser jemalloc keras-env
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -50,8 +51,15 @@ jemalloc:
 report: $(STAMP)
 	$(PY) -m mrbench.report
 
+# make bench: the GAN step, reference vs optimised, against the matmul peak and (when
+# `make keras-env` was run) the original's structure in Keras 2.0.9 + Theano, same run.
 bench: $(STAMP) jemalloc
-	$(PY) -m mrbench.bench
+	$(PY) -m mrbench.bench $(BENCH_ARGS)
+
+# Keras 2.0.9 + Theano 1.0.5 environment for the original-code comparison (pip + apt: g++, OpenBLAS).
+KERAS_ENV ?= $(CURDIR)/.venv-keras
+keras-env:
+	@test -x $(KERAS_ENV)/bin/python || KERAS_ENV=$(KERAS_ENV) bash benchmarks/keras_original/setup.sh
 
 # Browsing and sharing the MLflow store (mrbench/ui.py). Both print the runs-view URL.
 #   make ui     [PORT=5000] [STORE=sqlite:///...|postgresql://...] [ARTIFACTS=/path|s3://...]

@@ -6,8 +6,13 @@ One run on one machine prints and writes (``reports/bench.json``):
   one model, float32, eager, ``nn.Linear``, plain per-tensor Adam, glibc malloc, torch's default
   threads; the loss functions are ``mrbench.gan``'s, so only the engineering differs;
 * the optimised path: ``mrbench.gan.GANClassifier`` (fused Adam, per-epoch index arrays, generator
-  step that skips the discriminator's weight gradients), one thread per process, jemalloc when the
-  library is installed; float32 (the default) and bfloat16 (an option);
+  step that skips the discriminator's weight gradients, vectorised C noise kernel, bf16 weight
+  copies refreshed once per step), one thread per process, jemalloc when the library is
+  installed; float32 (the default) and bfloat16 (an option); also two single-thread processes
+  side by side (what ``make tables`` runs) and one process with two threads;
+* the original's structure in Keras 2.0.9 + Theano (``benchmarks/keras_original``, all cores),
+  timed in the same run when its environment exists (``make keras-env``); otherwise the figure
+  measured elsewhere is shown and labelled so;
 * seconds per model-epoch (6,000 rows, batch 50 -> 120 iterations; ``--iterations`` measures fewer
   and scales), interleaved and repeated so that a busy shared machine hits every variant alike;
 * FLOPs per iteration counted from the layer shapes, and the matmul throughput of exactly those
@@ -38,15 +43,36 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 JEMALLOC = "/usr/lib/x86_64-linux-gnu/libjemalloc.so.2"
 
-# Measured elsewhere, not in this run (we cannot run Keras 2.0.9 + Theano 0.9 here):
-# /work/shared/design/CPU_PERF.md, 2026-12-12, 2-core Sapphire Rapids VM (AVX-512, AMX), the
-# authors' code unmodified, 1,200 features, 6,000 training rows.
-KERAS_ORIGINAL = {
+# The original's structure in Keras 2.0.9 + Theano, timed in the same run when its environment
+# exists (benchmarks/keras_original/, `make keras-env`). Without it, the figure measured
+# elsewhere is shown instead, labelled so: CPU_PERF.md, 2026-12-12, a 2-core Sapphire Rapids VM,
+# the authors' code unmodified, 1,200 features, 6,000 training rows.
+KERAS_SCRIPT = ROOT / "benchmarks" / "keras_original" / "keras_gan_step.py"
+KERAS_ENV_DEFAULT = ROOT / ".venv-keras"
+KERAS_ELSEWHERE = {
     "ms_per_iteration": (85.0, 97.0),
     "s_per_epoch": (10.2, 11.6),
-    "source": "CPU_PERF.md (2026-12-12, 2-core Sapphire Rapids VM with AMX); "
-              "measured elsewhere, not in this run",
+    "source": "measured elsewhere (CPU_PERF.md, 2026-12-12, 2-core Sapphire Rapids VM with AMX), "
+              "not in this run",
 }
+
+
+def keras_python(choice: str | None = "auto") -> str | None:
+    """The Keras+Theano interpreter: an explicit path, or 'auto' (``$MRBENCH_KERAS_PYTHON``, then
+    ``.venv-keras``, then ``/opt/keras-env``), or None / 'none' to skip."""
+    if choice in (None, "none", ""):
+        return None
+    if choice != "auto":
+        if not os.access(choice, os.X_OK):
+            raise SystemExit(f"--keras {choice}: no such interpreter; run `make keras-env` or "
+                             "pass the python of an environment made by "
+                             "benchmarks/keras_original/setup.sh")
+        return choice
+    for cand in (os.environ.get("MRBENCH_KERAS_PYTHON"), KERAS_ENV_DEFAULT / "bin" / "python",
+                 Path("/opt/keras-env/bin/python")):
+        if cand and os.access(str(cand), os.X_OK):
+            return str(cand)
+    return None
 
 PAPER = dict(noise_dim=100, gen_hidden=(500, 500), disc_hidden=(1000, 500, 250, 250, 250),
              batch=50, n_classes=6, n_features=1200, n_rows=6000)
@@ -349,6 +375,22 @@ def _collect(proc):
     return json.loads(out.strip().splitlines()[-1])
 
 
+def run_keras(python: str, iterations: int) -> dict:
+    """One timed epoch of ``iterations`` iterations of the Keras+Theano transcription (all cores,
+    as the original ran), after its own warm-up epoch; compilation is not counted."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "keras.json"
+        env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "OMP_NUM_THREADS")}
+        proc = subprocess.run([python, str(KERAS_SCRIPT), "--iterations", str(iterations),
+                               "--repeats", "1", "--out", str(out)],
+                              cwd=ROOT, env=env, capture_output=True, text=True)
+        if proc.returncode != 0:
+            tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
+            raise RuntimeError(f"Keras reference failed (exit {proc.returncode}):\n{tail}")
+        return json.loads(out.read_text())
+
+
 _IN_PROCESS = False
 
 
@@ -498,7 +540,7 @@ def machine_info() -> dict:
 
 
 def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, svm=True,
-          log=print) -> dict:
+          keras=None, log=print) -> dict:
     """Measure every variant ``repeats`` times, interleaved; return all numbers (see module doc)."""
     shape = dict(TINY if tiny else PAPER)
     full_epoch = shape["n_rows"] // shape["batch"]
@@ -519,22 +561,33 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
                                           False),
                     "optimised_bfloat16": ({**base, "variant": "gan", "precision": "bfloat16"},
                                            False)}
+    keras = None if tiny or cuda else keras
     samples = {k: [] for k in variants}
-    pair_samples, two_thread_samples = [], []
+    keras_samples, keras_info = [], None
+    dtypes = ("float32", "bfloat16")
+    pair_samples = {dt: [] for dt in dtypes}
+    two_thread_samples = {dt: [] for dt in dtypes}
     for r in range(repeats):
         for name, (spec, use_je) in variants.items():
             s = run_one(spec, use_je)["seconds"] / iterations
             samples[name].append(s)
             log(f"  repeat {r + 1}/{repeats} {name:20s} {1e3 * s:8.2f} ms/iter")
+        if keras:
+            keras_info = run_keras(keras, iterations)
+            keras_samples.append(keras_info["ms_per_iteration_median"] / 1e3)
+            log(f"  repeat {r + 1}/{repeats} {'keras_original':20s} "
+                f"{1e3 * keras_samples[-1]:8.2f} ms/iter (Keras 2.0.9 + Theano, all cores)")
         if throughput and not cuda:
-            spec, use_je = variants["optimised_float32"]
-            procs = [_launch(spec, use_je) for _ in range(2)]
-            pair = [_collect(p)["seconds"] / iterations for p in procs]
-            pair_samples.append(statistics.mean(pair) / 2)
-            two = run_one({**spec, "threads": 2}, use_je)["seconds"] / iterations
-            two_thread_samples.append(two)
-            log(f"  repeat {r + 1}/{repeats} 2 procs x 1 thread   {1e3 * pair_samples[-1]:8.2f} "
-                f"ms/iter per model; 1 proc x 2 threads {1e3 * two:8.2f}")
+            for dt in dtypes:
+                spec, use_je = variants[f"optimised_{dt}"]
+                procs = [_launch(spec, use_je) for _ in range(2)]
+                pair = [_collect(p)["seconds"] / iterations for p in procs]
+                pair_samples[dt].append(statistics.mean(pair) / 2)
+                two = run_one({**spec, "threads": 2}, use_je)["seconds"] / iterations
+                two_thread_samples[dt].append(two)
+                log(f"  repeat {r + 1}/{repeats} {dt:8s} 2 procs x 1 thread "
+                    f"{1e3 * pair_samples[dt][-1]:8.2f} ms/iter per model; "
+                    f"1 proc x 2 threads {1e3 * two:8.2f}")
     matmuls = step_matmuls(**shape)
     peak = run_one({"task": "peak", "device": device, "matmuls": matmuls,
                     "threads": None if cuda else 1,
@@ -548,7 +601,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
     res = {"machine": machine_info(), "device": device, "shape": shape,
            "iterations_measured": iterations, "iterations_per_epoch": full_epoch,
            "repeats": repeats, "flops_per_iteration": flops,
-           "keras_original": KERAS_ORIGINAL, "variants": {}}
+           "variants": {}}
     for name, v in samples.items():
         s = best[name]
         res["variants"][name] = {
@@ -565,21 +618,23 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
     res["matmul_peak"] = {"threads_1" if not cuda else "device": peak}
     if peak2:
         res["matmul_peak"]["threads_2"] = peak2
-    if pair_samples:
-        res["throughput_float32"] = {
-            "two_processes_one_thread_ms_per_model_iter": 1e3 * min(pair_samples),
-            "one_process_two_threads_ms_per_iter": 1e3 * min(two_thread_samples),
-            "samples_pair": [1e3 * x for x in pair_samples],
-            "samples_two_threads": [1e3 * x for x in two_thread_samples]}
+    per_model = {f"{dt}_1_process": best[f"optimised_{dt}"] for dt in dtypes}
+    for dt in dtypes:
+        if pair_samples[dt]:
+            res[f"throughput_{dt}"] = {
+                "two_processes_one_thread_ms_per_model_iter": 1e3 * min(pair_samples[dt]),
+                "one_process_two_threads_ms_per_iter": 1e3 * min(two_thread_samples[dt]),
+                "samples_pair": [1e3 * x for x in pair_samples[dt]],
+                "samples_two_threads": [1e3 * x for x in two_thread_samples[dt]]}
+            per_model[f"{dt}_2_processes"] = min(pair_samples[dt])
     ref = best["reference"]
     ref1 = best.get("reference_1thread", ref)
     opt = best["optimised_float32"]
     res["speedup"] = {"optimised_float32_vs_reference": ref / opt,
                       "optimised_float32_vs_reference_same_threads": ref1 / opt,
-                      "optimised_bfloat16_vs_reference": ref / best["optimised_bfloat16"],
-                      "optimised_float32_vs_keras_original":
-                          [KERAS_ORIGINAL["ms_per_iteration"][0] / 1e3 / opt,
-                           KERAS_ORIGINAL["ms_per_iteration"][1] / 1e3 / opt]}
+                      "optimised_bfloat16_vs_reference": ref / best["optimised_bfloat16"]}
+    if not cuda and not tiny:
+        res.update(compare_with_keras(per_model, keras_samples, keras_info, full_epoch))
     if not tiny:
         mlp = run_one({**base, "variant": "mlp", "threads": None if cuda else 1,
                        "iterations": max(iterations, 20)}, je)["seconds"] / max(iterations, 20)
@@ -593,12 +648,34 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
         for prof in ("quick", "paper"):
             p = {"reference_serial": project(prof, ref1, mlp, svm_coef),
                  "optimised_float32_serial": project(prof, opt, mlp, svm_coef)}
-            if pair_samples:
-                per_model = min(pair_samples)
-                p["optimised_float32_two_processes"] = project(prof, per_model, mlp * per_model / opt,
-                                                               svm_coef / 2)
+            for dt in dtypes:
+                if pair_samples[dt]:
+                    pm = min(pair_samples[dt])
+                    p[f"optimised_{dt}_two_processes"] = project(prof, pm, mlp * pm / opt,
+                                                                 svm_coef / 2)
             res["projections"][prof] = p
     return res
+
+
+def compare_with_keras(per_model: dict, keras_samples: list, keras_info: dict | None,
+                       iterations_per_epoch: int) -> dict:
+    """Per-model speed-ups over the original's structure: against the Keras run of this bench
+    when there was one (best of its repeats), else against the figure measured elsewhere."""
+    if keras_samples:
+        k = min(keras_samples)
+        info = keras_info or {}
+        return {"keras_original": {
+                    "ms_per_iteration": 1e3 * k,
+                    "ms_per_iteration_samples": [1e3 * x for x in keras_samples],
+                    "s_per_epoch": k * iterations_per_epoch, "source": "measured in this run",
+                    "versions": {n: info.get(n) for n in ("keras_version", "theano_version",
+                                                          "numpy_version", "THEANO_FLAGS",
+                                                          "OMP_NUM_THREADS")}},
+                "speedup_vs_keras_original": {name: k / s for name, s in per_model.items()}}
+    lo, hi = (x / 1e3 for x in KERAS_ELSEWHERE["ms_per_iteration"])
+    return {"keras_original": KERAS_ELSEWHERE,
+            "speedup_vs_keras_original": {name: [lo / s, hi / s]
+                                          for name, s in per_model.items()}}
 
 
 def _fmt_h(s):
@@ -627,16 +704,21 @@ def report(res: dict) -> str:
     lines.append(f"speed-up float32 optimised vs reference: {sp['optimised_float32_vs_reference']:.2f}x "
                  f"(same threads: {sp['optimised_float32_vs_reference_same_threads']:.2f}x); "
                  f"bfloat16 option vs reference: {sp['optimised_bfloat16_vs_reference']:.2f}x")
-    k = res["keras_original"]
-    lines.append(f"original Keras+Theano: {k['ms_per_iteration'][0]:.0f}-{k['ms_per_iteration'][1]:.0f}"
-                 f" ms/iter ({k['source']}) -> float32 optimised here is "
-                 f"{sp['optimised_float32_vs_keras_original'][0]:.1f}-"
-                 f"{sp['optimised_float32_vs_keras_original'][1]:.1f}x faster")
-    if "throughput_float32" in res:
-        t = res["throughput_float32"]
-        lines.append(f"float32 throughput: 2 processes x 1 thread "
-                     f"{t['two_processes_one_thread_ms_per_model_iter']:.2f} ms/iter per model; "
-                     f"1 process x 2 threads {t['one_process_two_threads_ms_per_iter']:.2f}")
+    for dt in ("float32", "bfloat16"):
+        if f"throughput_{dt}" in res:
+            t = res[f"throughput_{dt}"]
+            lines.append(f"{dt} throughput: 2 processes x 1 thread "
+                         f"{t['two_processes_one_thread_ms_per_model_iter']:.2f} ms/iter per model; "
+                         f"1 process x 2 threads {t['one_process_two_threads_ms_per_iter']:.2f}")
+    if "keras_original" in res:
+        k, vs = res["keras_original"], res["speedup_vs_keras_original"]
+        ms = k["ms_per_iteration"]
+        ms = f"{ms:.1f}" if isinstance(ms, float) else f"{ms[0]:.0f}-{ms[1]:.0f}"
+        fmt = (lambda x: f"{x:.1f}x") if k["source"] == "measured in this run" else \
+            (lambda x: f"{x[0]:.1f}-{x[1]:.1f}x")
+        lines.append(f"original Keras 2.0.9 + Theano: {ms} ms/iter ({k['source']}); per model, "
+                     "mrbench is faster by: " + ", ".join(f"{n.replace('_', ' ')} {fmt(x)}"
+                                                          for n, x in vs.items()))
     for key, pk in res["matmul_peak"].items():
         lines.append(f"matmul peak of the step's shapes ({key}): float32 "
                      f"{pk['float32']['step_matmul_gflops']:.0f} GFLOP/s, bfloat16 "
@@ -662,6 +744,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-svm", action="store_true", help="skip the SVM timing (projection)")
     ap.add_argument("--in-process", action="store_true",
                     help="measure in this process (no jemalloc, no 2-process run): for CI")
+    ap.add_argument("--keras", default="auto",
+                    help="python of a Keras 2.0.9 + Theano environment (`make keras-env`) to time "
+                         "the original's structure in the same run; 'auto' (default) finds "
+                         ".venv-keras or /opt/keras-env, 'none' skips it")
     ap.add_argument("--output", default=str(ROOT / "reports" / "bench.json"))
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -677,7 +763,8 @@ def main(argv=None) -> int:
     try:
         res = bench(iterations=args.iterations, repeats=args.repeats, tiny=args.tiny,
                     device=args.device, throughput=not (args.no_throughput or args.in_process),
-                    svm=not args.no_svm, log=lambda s: print(s, flush=True))
+                    svm=not args.no_svm, keras=keras_python(args.keras),
+                    log=lambda s: print(s, flush=True))
     finally:
         _IN_PROCESS = False
     text = report(res)

@@ -26,9 +26,10 @@ from mrbench.nets import (
     Discriminator,
     Generator,
     NetClassifierBase,
-    autocast,
+    TrainingPrecision,
     epoch_positions,
     eval_accuracy,
+    frozen,
     fused_adam_supported,
     gather_rows,
     marker_mask,
@@ -319,64 +320,71 @@ class GANClassifier(NetClassifierBase):
         self.iterations_per_epoch_ = iters
         d_opt = self._adam(disc.parameters(), device)
         g_opt = self._adam(gen.parameters(), device)
-        g_params = list(gen.parameters())
-        amp = autocast(device, self.precision)
+        precision = TrainingPrecision((disc, gen), self.precision)
         layer = int(self.feature_layer)
         zshape = (M, B, int(self.noise_dim))
         histories: list[list[dict]] = [[] for _ in range(M)]
         disc.train()
         gen.train()
         self.n_iter_ = 0
-        for epoch in range(1, int(self.epochs) + 1):
-            t0 = time.perf_counter()
-            total = iters * B
-            lab_pos = epoch_positions(M, n_lab, total, rng, device)
-            rows_lab = lab_rows.gather(1, lab_pos).view(M, iters, B)
-            y_epoch = lab_y.gather(1, lab_pos).view(M, iters, B)
-            rows_ud = pool_rows.gather(1, epoch_positions(M, n_pool, total, rng, device))
-            rows_ug = pool_rows.gather(1, epoch_positions(M, n_pool, total, rng, device))
-            rows_d = torch.cat([rows_lab, rows_ud.view(M, iters, B)], dim=2)  # [M, iters, 2B]
-            rows_ug = rows_ug.view(M, iters, B)
-            sums = torch.zeros(4, M, device=device)  # d, d_sup, d_unsup, g
-            correct = torch.zeros(M, device=device)
-            for t in range(iters):
-                # Discriminator step: labeled + unlabeled + generated rows in one forward pass.
-                x_real = gather_rows(X_t, rows_d[:, t], center, inv_scale)
-                z = torch.randn(zshape, generator=rng, device=device)
-                with amp:
+        with precision:
+            for epoch in range(1, int(self.epochs) + 1):
+                t0 = time.perf_counter()
+                total = iters * B
+                lab_pos = epoch_positions(M, n_lab, total, rng, device)
+                rows_lab = lab_rows.gather(1, lab_pos).view(M, iters, B)
+                y_epoch = lab_y.gather(1, lab_pos).view(M, iters, B)
+                rows_ud = pool_rows.gather(1, epoch_positions(M, n_pool, total, rng, device))
+                rows_ug = pool_rows.gather(1, epoch_positions(M, n_pool, total, rng, device))
+                rows_d = torch.cat([rows_lab, rows_ud.view(M, iters, B)], dim=2)  # [M, iters, 2B]
+                rows_ug = rows_ug.view(M, iters, B)
+                sums = torch.zeros(4, M, device=device)  # d, d_sup, d_unsup, g
+                correct = torch.zeros(M, device=device)
+                for t in range(iters):
+                    d_loss, sup, unsup, g_loss, l_lab = self._iteration(
+                        disc, gen, d_opt, g_opt, precision, rng, layer, zshape,
+                        gather_rows(X_t, rows_d[:, t], center, inv_scale), y_epoch[:, t],
+                        gather_rows(X_t, rows_ug[:, t], center, inv_scale))
                     with torch.no_grad():
-                        fake = gen(z)
-                    logits, _ = disc(torch.cat([x_real, fake.to(x_real.dtype)], dim=1), rng)
-                logits = logits.float()
-                l_lab, l_unl, l_fake = logits.split(B, dim=1)
-                y_t = y_epoch[:, t]
-                d_loss, sup, unsup = discriminator_loss(
-                    l_lab, y_t, l_unl, l_fake, self.unlabeled_weight)
-                d_opt.zero_grad(set_to_none=True)
-                d_loss.sum().backward()
-                d_opt.step()
-                # Generator step: feature matching against an independent unlabeled batch.
-                x_g = gather_rows(X_t, rows_ug[:, t], center, inv_scale)
-                z = torch.randn(zshape, generator=rng, device=device)
-                with amp:
-                    _, feat_fake = disc(gen(z), rng, layer)
-                    with torch.no_grad():
-                        _, feat_real = disc(x_g, rng, layer)
-                g_loss = feature_matching_loss(feat_fake.float(), feat_real.float())
-                g_opt.zero_grad(set_to_none=True)
-                g_loss.sum().backward(inputs=g_params)
-                g_opt.step()
-                with torch.no_grad():
-                    sums += torch.stack([d_loss, sup, unsup, g_loss]).detach()
-                    correct += (l_lab.argmax(-1) == y_t).sum(-1)
-            self.n_iter_ = epoch
-            self._end_epoch(epoch, histories, sums / iters, correct / total, evals,
-                            center, inv_scale, time.perf_counter() - t0)
-            if epoch_callback is not None:
-                epoch_callback(epoch, int(self.epochs), dict(histories[0][-1]))
+                        sums += torch.stack([d_loss, sup, unsup, g_loss]).detach()
+                        correct += (l_lab.argmax(-1) == y_epoch[:, t]).sum(-1)
+                self.n_iter_ = epoch
+                self._end_epoch(epoch, histories, sums / iters, correct / total, evals,
+                                center, inv_scale, time.perf_counter() - t0)
+                if epoch_callback is not None:
+                    epoch_callback(epoch, int(self.epochs), dict(histories[0][-1]))
         disc.eval()
         gen.eval()
         return histories
+
+    def _iteration(self, disc, gen, d_opt, g_opt, precision, rng, layer, zshape, x_real, y_lab,
+                   x_g):
+        """One paper iteration: a discriminator step on labeled + unlabeled + generated rows
+        (``x_real`` holds the labeled then the unlabeled batch), then a generator step matching
+        an independent unlabeled batch ``x_g``. Returns the losses and the labeled logits."""
+        B = zshape[1]
+        z = torch.randn(zshape, generator=rng, device=x_real.device)
+        with torch.no_grad():
+            fake = gen(z)
+        logits, _ = disc(torch.cat([x_real, fake.to(x_real.dtype)], dim=1), rng)
+        l_lab, l_unl, l_fake = logits.float().split(B, dim=1)
+        d_loss, sup, unsup = discriminator_loss(l_lab, y_lab, l_unl, l_fake, self.unlabeled_weight)
+        d_opt.zero_grad(set_to_none=True)
+        d_loss.sum().backward()
+        d_opt.step()
+        precision.refresh(disc)
+        # Gradients flow through D to G; D's weights get none.
+        z = torch.randn(zshape, generator=rng, device=x_real.device)
+        with frozen(disc):
+            _, feat_fake = disc(gen(z), rng, layer)
+            with torch.no_grad():
+                _, feat_real = disc(x_g, rng, layer)
+        g_loss = feature_matching_loss(feat_fake.float(), feat_real.float())
+        g_opt.zero_grad(set_to_none=True)
+        g_loss.sum().backward()
+        g_opt.step()
+        precision.refresh(gen)
+        return d_loss, sup, unsup, g_loss, l_lab
 
     def _end_epoch(self, epoch, histories, means, train_acc, evals, center, inv_scale, seconds):
         """One host sync per epoch: record the history, stop on NaN/inf."""

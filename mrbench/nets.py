@@ -26,6 +26,8 @@ from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 from torch import nn
 
+from mrbench.fast_noise import add_gaussian_noise
+
 __all__ = [
     "StackedLinear",
     "StackedBatchNorm",
@@ -34,6 +36,8 @@ __all__ = [
     "Generator",
     "resolve_device",
     "autocast",
+    "TrainingPrecision",
+    "frozen",
     "fused_adam_supported",
     "NetClassifierBase",
     "UNLABELED",
@@ -47,13 +51,51 @@ __all__ = [
 ]
 
 
+class _LowPrecisionLinear(torch.autograd.Function):
+    """``b + x @ W`` from bfloat16 copies of the weights, with float32 weight gradients.
+
+    What autocast does, minus its repeated work: autocast casts every float32 weight to bf16 on
+    every forward pass and casts the bf16 weight gradient back in a separate op; here the bf16
+    copy is refreshed once per optimizer step (``TrainingPrecision.refresh``) and the gradient
+    is written to float32 straight from the matmul. The arithmetic is the same: bf16 inputs and
+    weights (round to nearest), float32 accumulation inside the matmul, float32 master weights
+    and Adam state.
+    """
+
+    @staticmethod
+    def forward(ctx, x, weight, bias, w_low, b_low):
+        x_low = x.to(w_low.dtype)
+        ctx.save_for_backward(x_low, w_low)
+        return torch.baddbmm(b_low, x_low, w_low)
+
+    @staticmethod
+    def backward(ctx, grad):
+        x_low, w_low = ctx.saved_tensors
+        grad = grad.to(w_low.dtype)
+        dx = dw = db = None
+        if ctx.needs_input_grad[0]:
+            dx = torch.bmm(grad, w_low.transpose(1, 2))
+        if ctx.needs_input_grad[1]:
+            dw = torch.bmm(x_low.transpose(1, 2), grad).float()
+        if ctx.needs_input_grad[2]:
+            db = grad.sum(1, keepdim=True, dtype=torch.float32)
+        return dx, dw, db, None, None
+
+
 class StackedLinear(nn.Module):
-    """``M`` independent dense layers applied as one ``baddbmm``: ``[M, B, in] -> [M, B, out]``."""
+    """``M`` independent dense layers applied as one ``baddbmm``: ``[M, B, in] -> [M, B, out]``.
+
+    While a ``TrainingPrecision`` holds it in bfloat16, the layer computes from a bf16 copy of
+    its weights (``low_weight``/``low_bias``); otherwise (and always for inference) in the
+    dtype of its input, float32 or under autocast.
+    """
 
     def __init__(self, n_models: int, in_features: int, out_features: int):
         super().__init__()
         self.weight = nn.Parameter(torch.empty(n_models, in_features, out_features))
         self.bias = nn.Parameter(torch.zeros(n_models, 1, out_features))
+        self.low_weight: torch.Tensor | None = None
+        self.low_bias: torch.Tensor | None = None
 
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """Keras' Glorot-uniform: U(-a, a), a = sqrt(6 / (fan_in + fan_out)); zero bias."""
@@ -64,6 +106,9 @@ class StackedLinear(nn.Module):
             self.bias.zero_()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.low_weight is not None:
+            return _LowPrecisionLinear.apply(x, self.weight, self.bias, self.low_weight,
+                                             self.low_bias)
         return torch.baddbmm(self.bias, x, self.weight)
 
 
@@ -100,8 +145,9 @@ class StackedBatchNorm(nn.Module):
 class GaussianNoise(nn.Module):
     """Additive N(0, std^2) noise while training, identity at inference (Keras GaussianNoise).
 
-    The noise is drawn in float32 (``torch.randn`` in bf16 is ~2x slower on CPU) from an
-    explicit generator so that a seeded run is reproducible.
+    Drawn from an explicit generator so that a seeded run is reproducible; on CPU by mrbench's
+    vectorised kernel (``mrbench.fast_noise``, ~4x faster than ``torch.randn``), in the
+    activation's own dtype so a bf16 activation stays bf16.
     """
 
     def __init__(self, std: float):
@@ -111,8 +157,7 @@ class GaussianNoise(nn.Module):
     def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         if not self.training or self.std == 0.0:
             return x
-        noise = torch.randn(x.shape, generator=generator, device=x.device, dtype=torch.float32)
-        return torch.add(x, noise, alpha=self.std)
+        return add_gaussian_noise(x, self.std, generator)
 
 
 def _reset_all(module: nn.Module, generator: torch.Generator | None) -> None:
@@ -245,6 +290,60 @@ def autocast(device: torch.device, precision: str):
     if dtype is None:
         return contextlib.nullcontext()
     return torch.autocast(device_type=device.type, dtype=dtype)
+
+
+class TrainingPrecision:
+    """The precision networks train in: float32, or bfloat16 matmuls on float32 master weights.
+
+    For 'bfloat16' every ``StackedLinear`` of the given networks gets a bf16 copy of its weights
+    while the context is open; call ``refresh(net)`` after each optimizer step on ``net`` so the
+    copy follows the float32 weights (the step changes them in place). Elementwise work and
+    losses stay float32 where it matters (batch norm statistics, losses), as under autocast.
+    On leaving, the copies are dropped: inference uses ``autocast``.
+    """
+
+    def __init__(self, nets: Sequence[nn.Module], precision: str):
+        if precision not in _PRECISIONS:
+            raise ValueError(f"precision must be one of {sorted(_PRECISIONS)}; got {precision!r}.")
+        self.dtype = _PRECISIONS[precision]
+        self.layers = {id(net): [m for m in net.modules() if isinstance(m, StackedLinear)]
+                       for net in nets}
+
+    def __enter__(self) -> TrainingPrecision:
+        if self.dtype is not None:
+            for layers in self.layers.values():
+                for layer in layers:
+                    layer.low_weight = layer.weight.detach().to(self.dtype)
+                    layer.low_bias = layer.bias.detach().to(self.dtype)
+        return self
+
+    def refresh(self, net: nn.Module) -> None:
+        """Copy ``net``'s float32 weights into their bf16 copies (no allocation)."""
+        if self.dtype is None:
+            return
+        with torch.no_grad():
+            for layer in self.layers[id(net)]:
+                layer.low_weight.copy_(layer.weight)
+                layer.low_bias.copy_(layer.bias)
+
+    def __exit__(self, *exc) -> None:
+        for layers in self.layers.values():
+            for layer in layers:
+                layer.low_weight = layer.low_bias = None
+
+
+@contextlib.contextmanager
+def frozen(net: nn.Module):
+    """No gradients for ``net``'s parameters inside (the generator step through D): autograd then
+    neither records nor computes D's weight gradients, only gradients through it."""
+    params = [p for p in net.parameters() if p.requires_grad]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield net
+    finally:
+        for p in params:
+            p.requires_grad_(True)
 
 
 def fused_adam_supported(device: torch.device) -> bool:

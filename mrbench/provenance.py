@@ -21,7 +21,7 @@ _NOT_RESULT_CODE = ("report", "progress.py", "__main__.py", "ui")
 def code_version() -> str:
     h = hashlib.sha256()
     for pkg in _RESULT_CODE:
-        for path in sorted((_ROOT / pkg).rglob("*.py")):
+        for path in sorted([*(_ROOT / pkg).rglob("*.py"), *(_ROOT / pkg).rglob("*.c")]):
             rel = path.relative_to(_ROOT).as_posix()
             if any(part in rel for part in _NOT_RESULT_CODE):
                 continue
@@ -58,3 +58,13 @@ def device_description(device: str = "auto") -> str:
     if device in ("cuda", "auto") and torch.cuda.is_available():
         return f"cuda:{torch.cuda.get_device_name(0)}"
     return f"cpu:{platform.processor() or platform.machine()} x{torch.get_num_threads()} threads"
+
+
+def noise_source() -> str:
+    """Which generator the CPU noise layers draw from: the C kernel or torch.randn's fallback
+    (same distribution, different streams: a run records which one made its numbers)."""
+    from mrbench import fast_noise
+
+    status = fast_noise.kernel_status()
+    return "mrbench C kernel (xoshiro128++)" if status["available"] else \
+        f"torch.randn ({status['reason']})"

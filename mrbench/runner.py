@@ -334,6 +334,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
         "data.n_objects": str(len(np.unique(groups))), "data.n_touches": str(len(y)),
         "code.version": provenance.code_version(), "git.commit": provenance.git_commit(),
         "device": provenance.device_description(cfg.device),
+        "noise.source": provenance.noise_source(),
         **{f"versions.{k}": v for k, v in versions.items()},
     }
     parent = tracking.start_run(exp_id, name, tags)

@@ -74,7 +74,7 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     for v in res["variants"].values():
         assert v["ms_per_iteration"] > 0 and v["s_per_epoch"] > 0
     assert res["variants"]["optimised_float32"]["matmul_peak_gflops"] > 0
-    assert res["keras_original"]["source"].endswith("not in this run")
+    assert "keras_original" not in res  # the original's timing is for paper-sized networks
     assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
     assert "speed-up" in capsys.readouterr().out
 
@@ -84,3 +84,26 @@ def test_a_worker_process_reports_its_seconds():
             "device": "cpu", "threads": 1}
     r = bench.run_one(spec)
     assert r["seconds"] > 0 and r["torch_threads"] == 1
+
+
+def test_keras_original_is_timed_by_its_own_interpreter_and_compared_per_model(tmp_path):
+    fake = tmp_path / "python"
+    fake.write_text("#!/usr/bin/env bash\n"
+                    "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && out=$2; shift; done\n"
+                    "echo '{\"ms_per_iteration_median\": 72.0, \"keras_version\": \"2.0.9\"}' > $out\n")
+    fake.chmod(0o755)
+    assert bench.keras_python(str(fake)) == str(fake)
+    info = bench.run_keras(str(fake), 5)
+    assert info["ms_per_iteration_median"] == 72.0
+    cmp = bench.compare_with_keras({"float32_1_process": 0.036, "bfloat16_2_processes": 0.012},
+                                   [0.080, 0.072], info, 120)
+    assert cmp["keras_original"]["source"] == "measured in this run"
+    assert cmp["keras_original"]["s_per_epoch"] == pytest.approx(8.64)
+    assert cmp["speedup_vs_keras_original"] == pytest.approx(
+        {"float32_1_process": 2.0, "bfloat16_2_processes": 6.0})
+    elsewhere = bench.compare_with_keras({"float32_1_process": 0.0425}, [], None, 120)
+    assert elsewhere["keras_original"]["source"].endswith("not in this run")
+    assert elsewhere["speedup_vs_keras_original"]["float32_1_process"] == pytest.approx([2.0, 97 / 42.5])
+    assert bench.keras_python("none") is None
+    with pytest.raises(SystemExit, match="make keras-env"):
+        bench.keras_python(str(tmp_path / "missing"))

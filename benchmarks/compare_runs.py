@@ -1,0 +1,67 @@
+"""Paired per-fold comparison of grid points that differ in one parameter, from the MLflow store.
+
+Grid points that share everything but ``--param`` (e.g. ``model.precision``) are paired fold by
+fold (the folds are the same: same seed, same protocol), and the difference of the accuracies is
+tested with a paired t-test. Example, the bfloat16 check quoted in the README:
+
+    python -m mrbench -m model=gan model.precision=float32,bfloat16 seed=0,1 \\
+        modality=force_temperature labeled_pct=10 profile=quick profile.estimator_params.epochs=10 \\
+        profile.max_folds.kfold6=6 experiment_name=precision_check \\
+        hydra/launcher=joblib hydra.launcher.n_jobs=2 threads=1 fold_jobs=1
+    python benchmarks/compare_runs.py --experiment precision_check --param model.precision
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+
+import numpy as np
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--experiment", required=True)
+    ap.add_argument("--param", required=True, help="the parameter that differs, e.g. model.precision")
+    ap.add_argument("--store", default="sqlite:///mlruns/mlflow.db")
+    args = ap.parse_args(argv)
+    from mlflow import MlflowClient
+    from scipy.stats import ttest_rel
+
+    client = MlflowClient(args.store)
+    exp = client.get_experiment_by_name(args.experiment)
+    if exp is None:
+        sys.exit(f"no experiment {args.experiment!r} in {args.store}")
+    runs = client.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point' "
+                              "and attributes.status = 'FINISHED'")
+    groups: dict = defaultdict(dict)
+    ignore = {args.param, "n_folds"}
+    for run in runs:
+        p = run.data.params
+        if args.param not in p:
+            continue
+        rest = tuple(sorted((k, v) for k, v in p.items() if k not in ignore))
+        hist = sorted(client.get_metric_history(run.info.run_id, "fold_accuracy"),
+                      key=lambda m: m.step)
+        groups[rest][p[args.param]] = np.array([m.value for m in hist])
+    values = sorted({v for g in groups.values() for v in g})
+    if len(values) != 2:
+        sys.exit(f"need exactly two values of {args.param}; found {values}")
+    a, b = values
+    xs, ys = [], []
+    for g in groups.values():
+        if a in g and b in g and len(g[a]) == len(g[b]):
+            xs.append(g[a])
+            ys.append(g[b])
+    if not xs:
+        sys.exit("no grid points pair up")
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    print(f"{len(xs)} grid point pairs, {len(x)} folds: {args.param}={a}: {100 * x.mean():.2f} %, "
+          f"{b}: {100 * y.mean():.2f} %, {b} - {a} = {100 * (y - x).mean():+.2f} points "
+          f"(paired t-test p = {ttest_rel(y, x).pvalue:.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""Fast Gaussian noise for the networks' noise layers on CPU (``csrc/gaussian_noise.c``).
+
+``torch.randn`` on CPU draws from a scalar Mersenne twister: ~3.5 ns per value here, ~3 ms of
+every paper-sized GAN iteration (CPU_PERF.md, ``make bench``). The C kernel draws the same
+distribution (N(0, 1), Box-Muller) from 16 vectorised xoshiro128++ generators at ~0.8 ns per
+value and adds it in one pass, in float32 or bfloat16. The kernel is compiled once per machine
+with the system C compiler into ``$MRBENCH_KERNEL_DIR`` (default ``~/.cache/mrbench/kernels``);
+where that is impossible (no compiler, not glibc, ``MRBENCH_FAST_NOISE=0``), or on a GPU, the
+noise is ``torch.randn``'s, with one warning.
+
+Reproducible: each call takes one 63-bit key from the caller's ``torch.Generator``, and the noise
+is a function of that key alone, so a seeded run gives the same numbers on the same machine.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import tempfile
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+import torch
+
+__all__ = ["add_gaussian_noise", "kernel_available", "kernel_status"]
+
+SOURCE = Path(__file__).with_name("csrc") / "gaussian_noise.c"
+# -ffast-math lets GCC call libmvec's vector logf/sinf/cosf. It is given to the compile step
+# only: linking with it adds crtfastmath.o, which switches on flush-to-zero for the whole
+# process the moment the library is loaded (GCC < 13), silently changing every torch result.
+COMPILE_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fopenmp-simd", "-fPIC", "-c"]
+LINK_FLAGS = ["-shared"]
+FLAGS = COMPILE_FLAGS + LINK_FLAGS
+_KEY_HIGH = 2**63 - 1
+_status = {"available": False, "reason": "not loaded yet", "library": None}
+
+
+def _kernel_dir() -> Path:
+    return Path(os.environ.get("MRBENCH_KERNEL_DIR")
+                or Path.home() / ".cache" / "mrbench" / "kernels")
+
+
+def _machine_tag(cc: str) -> str:
+    """Compiler version + CPU flags: ``-march=native`` output is only valid on a CPU like this."""
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True,
+                                 timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        version = ""
+    flags = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(("flags", "Features")):
+                flags = line
+                break
+    except OSError:
+        pass
+    return version + flags
+
+
+def _compile(cc: str, target: Path) -> None:
+    """Compile to a temporary file and rename it into place (safe with parallel workers)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
+    os.close(fd)
+    obj = tmp + ".o"
+
+    def run(cmd):
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        return proc.returncode == 0, (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+
+    try:
+        ok, err = run([cc, *COMPILE_FLAGS, "-o", obj, str(SOURCE)])
+        if not ok:
+            raise RuntimeError(f"{cc} failed: {err}")
+        for libs in (["-lmvec", "-lm"], ["-lm"]):  # libmvec: glibc's vector logf/sinf/cosf
+            ok, err = run([cc, *LINK_FLAGS, "-o", tmp, obj, *libs])
+            if ok:
+                os.replace(tmp, target)
+                return
+        raise RuntimeError(f"{cc} could not link: {err}")
+    finally:
+        for path in (tmp, obj):
+            if os.path.exists(path):
+                os.unlink(path)
+
+
+@lru_cache(maxsize=1)
+def _library():
+    """The loaded kernel, or None (and the reason in ``kernel_status()``)."""
+    if os.environ.get("MRBENCH_FAST_NOISE", "1") == "0":
+        _status.update(reason="disabled by MRBENCH_FAST_NOISE=0")
+        return None
+    cc = os.environ.get("CC", "cc")
+    try:
+        digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode()
+                                + _machine_tag(cc).encode()).hexdigest()[:16]
+        target = _kernel_dir() / f"gaussian_noise-{digest}.so"
+        if not target.exists():
+            _compile(cc, target)
+        lib = ctypes.CDLL(str(target))
+        for name, ptr in (("noise_add_f32", ctypes.c_void_p), ("noise_add_bf16", ctypes.c_void_p)):
+            fn = getattr(lib, name)
+            fn.argtypes = [ptr, ptr, ctypes.c_int64, ctypes.c_float, ctypes.c_uint64]
+            fn.restype = None
+    except (OSError, RuntimeError, subprocess.SubprocessError) as err:
+        _status.update(reason=f"could not build the C kernel ({err})")
+        warnings.warn(
+            f"mrbench: fast CPU noise unavailable, using torch.randn (slower): {err}. "
+            "Install a C compiler (Debian: apt-get install gcc) to enable it.",
+            RuntimeWarning, stacklevel=3,
+        )
+        return None
+    _status.update(available=True, reason="compiled", library=str(target))
+    return lib
+
+
+def kernel_available() -> bool:
+    """True when the C kernel is built and loaded (compiling it on first call)."""
+    return _library() is not None
+
+
+def kernel_status() -> dict:
+    """``{'available', 'reason', 'library'}``: for ``make bench`` and the run's tags."""
+    _library()
+    return dict(_status)
+
+
+class _NoiseAdd(torch.autograd.Function):
+    """x + std * z with the kernel; the gradient passes through unchanged (z is a constant)."""
+
+    @staticmethod
+    def forward(ctx, x, std, key):
+        out = torch.empty_like(x, memory_format=torch.contiguous_format)
+        fn = _library().noise_add_f32 if x.dtype == torch.float32 else _library().noise_add_bf16
+        fn(x.data_ptr(), out.data_ptr(), x.numel(), std, key)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad):
+        return grad, None, None
+
+
+def add_gaussian_noise(x: torch.Tensor, std: float,
+                       generator: torch.Generator | None = None) -> torch.Tensor:
+    """``x + N(0, std^2)`` elementwise, in x's dtype; the C kernel for CPU float32/bfloat16."""
+    if x.device.type == "cpu" and x.dtype in (torch.float32, torch.bfloat16) and _library():
+        key = int(torch.randint(0, _KEY_HIGH, (), generator=generator))
+        return _NoiseAdd.apply(x.contiguous(), float(std), key)
+    noise = torch.randn(x.shape, generator=generator, device=x.device, dtype=torch.float32)
+    return torch.add(x, noise.to(x.dtype), alpha=std)
