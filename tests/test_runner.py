@@ -28,6 +28,7 @@ def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
     assert tags["data.source"] == "simulated" and tags["model"] == "svm" and tags["profile"] == "smoke"
     for t in ("data.fingerprint", "git.commit", "device", "versions.torch", "code.version"):
         assert tags[t]
+    assert tags["noise.source"].startswith(("mrbench C kernel", "torch.randn ("))
     assert run.data.params["labeled_pct"] == "100" and run.data.params["modality.name"] == "force_temperature"
     hist = c.get_metric_history(res.run_id, "fold_accuracy")
     assert len(hist) == 2 and len({m.step for m in hist}) == 2
