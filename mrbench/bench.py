@@ -518,6 +518,8 @@ def _mlp_flops(n_features, shape=PAPER, batch=20):
 
 def machine_info() -> dict:
     import torch
+
+    from mrbench import fast_noise
     cpu = platform.processor()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -534,6 +536,7 @@ def machine_info() -> dict:
         "torch_default_threads": torch.get_num_threads(), "python": platform.python_version(),
         "isa": [f for f in ("avx2", "avx512f", "avx512_bf16", "amx_bf16") if f in flags],
         "jemalloc": os.path.exists(JEMALLOC),
+        "noise_kernel": fast_noise.kernel_status(),
         "loadavg_at_start": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
     }

@@ -4,9 +4,9 @@
 every paper-sized GAN iteration (CPU_PERF.md, ``make bench``). The C kernel draws the same
 distribution (N(0, 1), Box-Muller) from 16 vectorised xoshiro128++ generators at ~0.8 ns per
 value and adds it in one pass, in float32 or bfloat16. The kernel is compiled once per machine
-with the system C compiler into ``$MRBENCH_KERNEL_DIR`` (default ``~/.cache/mrbench/kernels``);
-where that is impossible (no compiler, not glibc, ``MRBENCH_FAST_NOISE=0``), or on a GPU, the
-noise is ``torch.randn``'s, with one warning.
+with the system C compiler (``$CC``, default ``cc``) into ``$MRBENCH_KERNEL_DIR`` (default
+``~/.cache/mrbench/kernels``). On a GPU, with ``MRBENCH_FAST_NOISE=0``, or where the kernel
+cannot be built (then with one warning naming the fix), the noise is ``torch.randn``'s.
 
 Reproducible: each call takes one 63-bit key from the caller's ``torch.Generator``, and the noise
 is a function of that key alone, so a seeded run gives the same numbers on the same machine.
@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import shlex
 import subprocess
 import tempfile
 import warnings
@@ -31,9 +32,15 @@ SOURCE = Path(__file__).with_name("csrc") / "gaussian_noise.c"
 # -ffast-math lets GCC call libmvec's vector logf/sinf/cosf. It is given to the compile step
 # only: linking with it adds crtfastmath.o, which switches on flush-to-zero for the whole
 # process the moment the library is loaded (GCC < 13), silently changing every torch result.
-COMPILE_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fopenmp-simd", "-fPIC", "-c"]
-LINK_FLAGS = ["-shared"]
-FLAGS = COMPILE_FLAGS + LINK_FLAGS
+# Without libmvec (not glibc) the second build uses scalar math; --no-undefined makes a missing
+# vector library fail at link time instead of at load time.
+BUILDS = (
+    (["-O3", "-march=native", "-ffast-math", "-fopenmp-simd"], ["-lmvec", "-lm"]),
+    (["-O3", "-march=native"], ["-lm"]),
+)
+COMPILE_FLAGS = ["-fPIC", "-c"]
+LINK_FLAGS = ["-shared", "-Wl,--no-undefined"]
+FLAGS = [f for opts, libs in BUILDS for f in opts + libs] + COMPILE_FLAGS + LINK_FLAGS
 _KEY_HIGH = 2**63 - 1
 _status = {"available": False, "reason": "not loaded yet", "library": None}
 
@@ -43,10 +50,10 @@ def _kernel_dir() -> Path:
                 or Path.home() / ".cache" / "mrbench" / "kernels")
 
 
-def _machine_tag(cc: str) -> str:
+def _machine_tag(cc: list[str]) -> str:
     """Compiler version + CPU flags: ``-march=native`` output is only valid on a CPU like this."""
     try:
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True,
+        version = subprocess.run([*cc, "--version"], capture_output=True, text=True,
                                  timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         version = ""
@@ -61,7 +68,7 @@ def _machine_tag(cc: str) -> str:
     return version + flags
 
 
-def _compile(cc: str, target: Path) -> None:
+def _compile(cc: list[str], target: Path) -> None:
     """Compile to a temporary file and rename it into place (safe with parallel workers)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
@@ -73,19 +80,40 @@ def _compile(cc: str, target: Path) -> None:
         return proc.returncode == 0, (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
 
     try:
-        ok, err = run([cc, *COMPILE_FLAGS, "-o", obj, str(SOURCE)])
-        if not ok:
-            raise RuntimeError(f"{cc} failed: {err}")
-        for libs in (["-lmvec", "-lm"], ["-lm"]):  # libmvec: glibc's vector logf/sinf/cosf
-            ok, err = run([cc, *LINK_FLAGS, "-o", tmp, obj, *libs])
+        err = "no build tried"
+        for opts, libs in BUILDS:
+            ok, err = run([*cc, *opts, *COMPILE_FLAGS, "-o", obj, str(SOURCE)])
+            if ok:
+                ok, err = run([*cc, *LINK_FLAGS, "-o", tmp, obj, *libs])
             if ok:
                 os.replace(tmp, target)
                 return
-        raise RuntimeError(f"{cc} could not link: {err}")
+        raise RuntimeError(f"{' '.join(cc)} failed: {err}")
     finally:
         for path in (tmp, obj):
             if os.path.exists(path):
                 os.unlink(path)
+
+
+def _load(target: Path):
+    lib = ctypes.CDLL(str(target))
+    for name in ("noise_add_f32", "noise_add_bf16"):
+        fn = getattr(lib, name)
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_float,
+                       ctypes.c_uint64]
+        fn.restype = None
+    return lib
+
+
+def _compiler() -> list[str]:
+    return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
+
+
+def _target(cc: list[str]) -> Path:
+    """The library's path: one per source, flags, compiler and CPU."""
+    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode()
+                            + _machine_tag(cc).encode()).hexdigest()[:16]
+    return _kernel_dir() / f"gaussian_noise-{digest}.so"
 
 
 @lru_cache(maxsize=1)
@@ -94,23 +122,23 @@ def _library():
     if os.environ.get("MRBENCH_FAST_NOISE", "1") == "0":
         _status.update(reason="disabled by MRBENCH_FAST_NOISE=0")
         return None
-    cc = os.environ.get("CC", "cc")
+    cc = _compiler()
     try:
-        digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS).encode()
-                                + _machine_tag(cc).encode()).hexdigest()[:16]
-        target = _kernel_dir() / f"gaussian_noise-{digest}.so"
+        target = _target(cc)
         if not target.exists():
             _compile(cc, target)
-        lib = ctypes.CDLL(str(target))
-        for name, ptr in (("noise_add_f32", ctypes.c_void_p), ("noise_add_bf16", ctypes.c_void_p)):
-            fn = getattr(lib, name)
-            fn.argtypes = [ptr, ptr, ctypes.c_int64, ctypes.c_float, ctypes.c_uint64]
-            fn.restype = None
+        try:
+            lib = _load(target)
+        except OSError:  # a damaged cached build: build it again once
+            _compile(cc, target)
+            lib = _load(target)
     except (OSError, RuntimeError, subprocess.SubprocessError) as err:
         _status.update(reason=f"could not build the C kernel ({err})")
         warnings.warn(
-            f"mrbench: fast CPU noise unavailable, using torch.randn (slower): {err}. "
-            "Install a C compiler (Debian: apt-get install gcc) to enable it.",
+            f"mrbench: fast CPU noise unavailable, using torch.randn (slower, same distribution): "
+            f"{err}. Fix: install a C compiler (Debian: apt-get install gcc) or set CC; make "
+            f"the kernel folder writable or point MRBENCH_KERNEL_DIR elsewhere "
+            f"(now {_kernel_dir()}); MRBENCH_FAST_NOISE=0 uses torch.randn without this warning.",
             RuntimeWarning, stacklevel=3,
         )
         return None
@@ -151,4 +179,6 @@ def add_gaussian_noise(x: torch.Tensor, std: float,
         key = int(torch.randint(0, _KEY_HIGH, (), generator=generator))
         return _NoiseAdd.apply(x.contiguous(), float(std), key)
     noise = torch.randn(x.shape, generator=generator, device=x.device, dtype=torch.float32)
-    return torch.add(x, noise.to(x.dtype), alpha=std)
+    if x.dtype == torch.float32:
+        return torch.add(x, noise, alpha=std)
+    return torch.add(x.float(), noise, alpha=std).to(x.dtype)  # one rounding, as the kernel

@@ -25,6 +25,7 @@ from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 from torch import nn
+from torch.autograd.function import once_differentiable
 
 from mrbench.fast_noise import add_gaussian_noise
 
@@ -55,11 +56,11 @@ class _LowPrecisionLinear(torch.autograd.Function):
     """``b + x @ W`` from bfloat16 copies of the weights, with float32 weight gradients.
 
     What autocast does, minus its repeated work: autocast casts every float32 weight to bf16 on
-    every forward pass and casts the bf16 weight gradient back in a separate op; here the bf16
-    copy is refreshed once per optimizer step (``TrainingPrecision.refresh``) and the gradient
-    is written to float32 straight from the matmul. The arithmetic is the same: bf16 inputs and
-    weights (round to nearest), float32 accumulation inside the matmul, float32 master weights
-    and Adam state.
+    every forward pass (three times per GAN iteration); here the bf16 copy is refreshed once per
+    optimizer step (``TrainingPrecision.refresh``). The arithmetic is autocast's: bf16 inputs and
+    weights (round to nearest), float32 accumulation inside the matmul, bf16 matmul outputs, the
+    weight gradient cast to float32 for float32 master weights and Adam state; only the bias
+    gradient is summed in float32 where autocast sums in bf16.
     """
 
     @staticmethod
@@ -69,6 +70,7 @@ class _LowPrecisionLinear(torch.autograd.Function):
         return torch.baddbmm(b_low, x_low, w_low)
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, grad):
         x_low, w_low = ctx.saved_tensors
         grad = grad.to(w_low.dtype)
@@ -308,9 +310,11 @@ class TrainingPrecision:
         self.dtype = _PRECISIONS[precision]
         self.layers = {id(net): [m for m in net.modules() if isinstance(m, StackedLinear)]
                        for net in nets}
+        self._depth = 0
 
     def __enter__(self) -> TrainingPrecision:
-        if self.dtype is not None:
+        self._depth += 1
+        if self.dtype is not None and self._depth == 1:
             for layers in self.layers.values():
                 for layer in layers:
                     layer.low_weight = layer.weight.detach().to(self.dtype)
@@ -327,6 +331,9 @@ class TrainingPrecision:
                 layer.low_bias.copy_(layer.bias)
 
     def __exit__(self, *exc) -> None:
+        self._depth -= 1
+        if self._depth:
+            return
         for layers in self.layers.values():
             for layer in layers:
                 layer.low_weight = layer.low_bias = None

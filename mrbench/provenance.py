@@ -60,11 +60,24 @@ def device_description(device: str = "auto") -> str:
     return f"cpu:{platform.processor() or platform.machine()} x{torch.get_num_threads()} threads"
 
 
-def noise_source() -> str:
-    """Which generator the CPU noise layers draw from: the C kernel or torch.randn's fallback
-    (same distribution, different streams: a run records which one made its numbers)."""
+def noise_generator(device: str = "auto") -> str:
+    """'kernel' or 'torch.randn': which generator the noise layers of a run on ``device`` draw
+    from. Part of a grid point's key: the two give the same distribution but other numbers."""
+    import torch
+
     from mrbench import fast_noise
 
+    on_gpu = str(device).startswith("cuda") or (device == "auto" and torch.cuda.is_available())
+    if on_gpu:
+        return "torch.randn"
+    return "kernel" if fast_noise.kernel_available() else "torch.randn"
+
+
+def noise_source(device: str = "auto") -> str:
+    """``noise_generator`` in words, with the reason for torch.randn (the run's tag)."""
+    from mrbench import fast_noise
+
+    if noise_generator(device) == "kernel":
+        return "mrbench C kernel (xoshiro128++)"
     status = fast_noise.kernel_status()
-    return "mrbench C kernel (xoshiro128++)" if status["available"] else \
-        f"torch.randn ({status['reason']})"
+    return f"torch.randn ({'GPU' if status['available'] else status['reason']})"

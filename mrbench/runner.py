@@ -84,7 +84,7 @@ def run_key(cfg: DictConfig, model_name: str, data_fingerprint: str) -> str:
     for k in _NOT_IN_KEY:
         resolved.pop(k, None)
     payload = {"config": resolved, "model_name": model_name, "data": data_fingerprint,
-               "code": provenance.code_version()}
+               "code": provenance.code_version(), "noise": provenance.noise_generator(cfg.device)}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
@@ -334,7 +334,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None) ->
         "data.n_objects": str(len(np.unique(groups))), "data.n_touches": str(len(y)),
         "code.version": provenance.code_version(), "git.commit": provenance.git_commit(),
         "device": provenance.device_description(cfg.device),
-        "noise.source": provenance.noise_source(),
+        "noise.source": provenance.noise_source(cfg.device),
         **{f"versions.{k}": v for k, v in versions.items()},
     }
     parent = tracking.start_run(exp_id, name, tags)

@@ -107,14 +107,41 @@ def test_a_failing_compiler_warns_once_and_falls_back(monkeypatch, tmp_path):
     monkeypatch.setenv("MRBENCH_KERNEL_DIR", str(tmp_path))
     fast_noise._library.cache_clear()
     try:
-        with pytest.warns(RuntimeWarning, match="gcc"):
+        with pytest.warns(RuntimeWarning, match="gcc") as caught:
             assert not fast_noise.kernel_available()
+            assert not fast_noise.kernel_available()  # decided once per process
+        assert len(caught) == 1 and "MRBENCH_KERNEL_DIR" in str(caught[0].message)
         z = fast_noise.add_gaussian_noise(torch.zeros(50_000), 1.0, torch.Generator().manual_seed(0))
         assert float(z.std()) == pytest.approx(1.0, rel=0.03)
         assert "could not build" in fast_noise.kernel_status()["reason"]
-        assert not list(tmp_path.glob("*.tmp"))  # no half-written library left behind
+        assert not list(tmp_path.glob("*.tmp*"))  # no half-written library or object left
     finally:
         monkeypatch.undo()
         fast_noise._status.update(available=False, reason="not loaded yet", library=None)
+        fast_noise._library.cache_clear()
+        fast_noise._library()
+
+
+def test_fallback_rounds_bf16_once_like_the_kernel(monkeypatch):
+    monkeypatch.setattr(fast_noise, "_library", lambda: None)
+    x = torch.randn(4, 300).bfloat16()
+    out = fast_noise.add_gaussian_noise(x, 0.5, torch.Generator().manual_seed(2))
+    noise = torch.randn(x.shape, generator=torch.Generator().manual_seed(2))
+    assert out.dtype == torch.bfloat16
+    assert torch.equal(out, torch.add(x.float(), noise, alpha=0.5).to(torch.bfloat16))
+
+
+@needs_cc
+def test_a_damaged_cached_kernel_is_rebuilt(monkeypatch, tmp_path):
+    monkeypatch.setenv("MRBENCH_KERNEL_DIR", str(tmp_path))
+    fast_noise._library.cache_clear()
+    try:
+        target = fast_noise._target(fast_noise._compiler())
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(b"not a shared library")  # e.g. a disk that filled up
+        assert fast_noise.kernel_available()
+        assert target.read_bytes()[:4] == b"\x7fELF"
+    finally:
+        monkeypatch.undo()
         fast_noise._library.cache_clear()
         fast_noise._library()

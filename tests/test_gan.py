@@ -273,8 +273,7 @@ def test_bfloat16_weight_copies_give_autocasts_gradients():
         return logits.float().detach(), [p.grad.clone() for p in d.parameters()]
 
     ref_logits, ref = grads(torch.autocast("cpu", dtype=torch.bfloat16))
-    with TrainingPrecision([d], "bfloat16") as precision:
-        logits, got = grads(precision)
+    logits, got = grads(TrainingPrecision([d], "bfloat16"))
     torch.testing.assert_close(logits, ref_logits)
     for g, r in zip(got, ref):
         assert g.dtype == torch.float32
@@ -295,6 +294,11 @@ def test_weight_copies_follow_refresh_and_frozen_nets_get_no_weight_gradients():
             d(x)[0].float().sum().backward()
         assert x.grad is not None and all(p.grad is None for p in d.parameters())
         assert all(p.requires_grad for p in d.parameters())
+    assert layer.low_weight is None
+    with TrainingPrecision([d], "bfloat16") as outer:  # re-entrant: the inner exit keeps them
+        with outer:
+            pass
+        assert layer.low_weight is not None
     assert layer.low_weight is None
     with pytest.raises(ValueError, match="precision"):
         TrainingPrecision([d], "float16")

@@ -7,7 +7,7 @@ from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
 import spy_models
-from mrbench import runner, tracking
+from mrbench import provenance, runner, tracking
 from mrbench.config import ConfigError
 
 
@@ -28,7 +28,7 @@ def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
     assert tags["data.source"] == "simulated" and tags["model"] == "svm" and tags["profile"] == "smoke"
     for t in ("data.fingerprint", "git.commit", "device", "versions.torch", "code.version"):
         assert tags[t]
-    assert tags["noise.source"].startswith(("mrbench C kernel", "torch.randn ("))
+    assert tags["noise.source"] == provenance.noise_source(make_cfg().device)
     assert run.data.params["labeled_pct"] == "100" and run.data.params["modality.name"] == "force_temperature"
     hist = c.get_metric_history(res.run_id, "fold_accuracy")
     assert len(hist) == 2 and len({m.step for m in hist}) == 2
@@ -226,3 +226,16 @@ def test_running_points_are_not_started_twice_and_dead_ones_are_rerun(store, mak
         assert "not started twice" in res.summary()
     else:
         assert res.status == "FINISHED" and not res.skipped and status == "KILLED"
+
+
+def test_the_noise_generator_is_part_of_a_grid_points_key(make_cfg, monkeypatch):
+    """A torch.randn run (no compiler, MRBENCH_FAST_NOISE=0, GPU) must not be served from a
+    kernel run of the same config, nor the other way round: same distribution, other numbers."""
+    cfg = make_cfg("model=gan")
+    keys = {}
+    for gen in ("kernel", "torch.randn"):
+        monkeypatch.setattr(provenance, "noise_generator", lambda device="auto", g=gen: g)
+        keys[gen] = runner.run_key(cfg, "gan", "fingerprint")
+    assert keys["kernel"] != keys["torch.randn"]
+    monkeypatch.undo()
+    assert provenance.noise_generator("cuda:0") == "torch.randn"  # the kernel is CPU-only

@@ -4,7 +4,7 @@
  * machine, about 3 ms of every paper-sized GAN iteration. Here 16 independent xoshiro128++
  * generators (Blackman & Vigna 2018) run side by side so the compiler vectorises them, seeded from
  * one 64-bit key through splitmix64, and Box-Muller turns pairs of 24-bit uniforms in (0, 1) into
- * normals (|z| <= 5.8), with the C library's vector logf/sinf/cosf (-ffast-math, libmvec).
+ * normals (|z| <= 5.9), with the C library's vector logf/sinf/cosf (-ffast-math, libmvec).
  * Deterministic: the output depends only on the key and n. Built by mrbench/fast_noise.py with
  * the system C compiler; no torch headers.
  */
