@@ -255,7 +255,6 @@ def _sync(device):
 
 def _worker_train(spec):
     """Seconds for ``iterations`` steps of one variant, after a short warm-up run."""
-    import torch
     shape, it, device = spec["shape"], int(spec["iterations"]), spec["device"]
     X, y = _synthetic(shape)
     kw = dict(noise_dim=shape["noise_dim"], gen_hidden=shape["gen_hidden"],

@@ -18,8 +18,6 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 import torch.nn.functional as F
-from sklearn.base import clone
-from sklearn.utils import check_array
 
 from mrbench.nets import (
     UNLABELED,
@@ -241,23 +239,12 @@ class GANClassifier(NetClassifierBase):
 
         Returns one fitted ``GANClassifier`` per fold (M = 1 each, like ``fit``'s result).
         """
-        self._check_params()
-        X = check_array(X, dtype=np.float32)
-        folds = self._fold_arrays(X, train_rows, y_train, eval_rows, y_eval)
-        device = resolve_device(self.device)
-        X_t = torch.as_tensor(X, device=device)
-        as_t = lambda rows: torch.as_tensor(np.stack(rows), device=device)  # noqa: E731
-        stack = clone(self)
-        center, inv_scale = self._fold_stats(X_t, folds["train"]) if standardize else (None, None)
-        evals = None
-        if folds["eval"] is not None:
-            evals = (X_t, as_t(folds["eval"]), as_t(folds["eval_codes"]))
-        stack.classes_, stack.n_features_in_ = folds["classes"], X.shape[1]
-        histories = stack._train(device, X_t, as_t(folds["lab"]), as_t(folds["lab_y"]),
-                                 as_t(folds["pool"]), len(folds["train"][0]), evals,
-                                 center, inv_scale)
-        return self._per_fold_models(stack, histories, ("discriminator_", "generator_"),
-                                     center, inv_scale)
+        f = self._fold_inputs(X, train_rows, y_train, eval_rows, y_eval, standardize)
+        histories = f["stack"]._train(f["device"], f["X_t"], f["rows"]("lab"), f["rows"]("lab_y"),
+                                      f["rows"]("pool"), len(f["folds"]["train"][0]), f["evals"],
+                                      f["center"], f["inv_scale"])
+        return self._per_fold_models(f["stack"], histories, ("discriminator_", "generator_"),
+                                     f["center"], f["inv_scale"])
 
     # ---------------------------------------------------------------- training
 

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from sklearn.base import BaseEstimator, ClassifierMixin, clone
-from sklearn.utils import check_random_state
+from sklearn.utils import check_array, check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 from torch import nn
@@ -148,7 +148,7 @@ class GaussianNoise(nn.Module):
     """Additive N(0, std^2) noise while training, identity at inference (Keras GaussianNoise).
 
     Drawn from an explicit generator so that a seeded run is reproducible; on CPU by mrbench's
-    vectorised kernel (``mrbench.fast_noise``, ~4x faster than ``torch.randn``), in the
+    vectorised kernel (``mrbench.fast_noise``, ~2.7x faster than ``torch.randn`` + add), in the
     activation's own dtype so a bf16 activation stays bf16.
     """
 
@@ -572,6 +572,27 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
             if len({len(r) for r in out["eval"]}) > 1:
                 raise ValueError("batched folds need the same number of eval rows per fold.")
         return out
+
+    def _fold_inputs(self, X, train_rows, y_train, eval_rows, y_eval, standardize) -> dict:
+        """What ``fit_folds`` of both estimators starts from: checked per-fold index arrays on
+        the device (``rows(key)`` stacks ``folds[key]``), one shared tensor X, per-fold
+        standardisation statistics if asked, the eval triple, and a clone to train as the stack
+        (``classes_``/``n_features_in_`` set)."""
+        self._check_params()
+        X = check_array(X, dtype=np.float32)
+        folds = self._fold_arrays(X, train_rows, y_train, eval_rows, y_eval)
+        device = resolve_device(self.device)
+        X_t = torch.as_tensor(X, device=device)
+
+        def rows(key):
+            return torch.as_tensor(np.stack(folds[key]), device=device)
+
+        center, inv_scale = self._fold_stats(X_t, folds["train"]) if standardize else (None, None)
+        evals = None if folds["eval"] is None else (X_t, rows("eval"), rows("eval_codes"))
+        stack = clone(self)
+        stack.classes_, stack.n_features_in_ = folds["classes"], X.shape[1]
+        return dict(folds=folds, device=device, X_t=X_t, rows=rows, center=center,
+                    inv_scale=inv_scale, evals=evals, stack=stack)
 
     @staticmethod
     def _fold_stats(X_t: torch.Tensor, train_rows) -> tuple[torch.Tensor, torch.Tensor]:

@@ -71,11 +71,8 @@ def ui_store(ui_project, monkeypatch):
 @pytest.fixture
 def ui_server(ui_store, tmp_path):
     """`make ui` (default store) on a free loopback port; stopped (process group) whatever happens."""
-    server = ui.start("ui", port=0, log_path=tmp_path / "mlflow-ui.log", timeout=180)
-    try:
+    with ui.start("ui", port=0, log_path=tmp_path / "mlflow-ui.log", timeout=180) as server:
         yield server
-    finally:
-        server.stop()
 
 
 @pytest.fixture

@@ -1,6 +1,5 @@
 """scikit-learn's own estimator checks on the GAN and the MLP (small networks for speed)."""
 
-import pytest
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from baselines.mlp import MLPClassifier

@@ -34,11 +34,8 @@ def ui_home(tmp_path, monkeypatch):
 @pytest.fixture
 def ui_tracking_server(ui_home, tmp_path):
     """`make server` on a free loopback port; stopped (process group) whatever happens."""
-    server = ui.start("server", port=0, log_path=tmp_path / "mlflow-server.log", timeout=180)
-    try:
+    with ui.start("server", port=0, log_path=tmp_path / "mlflow-server.log", timeout=180) as server:
         yield server
-    finally:
-        server.stop()
 
 
 def test_server_command_line_for_another_database():

@@ -90,28 +90,26 @@ static inline uint16_t f32_to_bf16(float f) { /* round to nearest even, as torch
     return (uint16_t)((v.u + rounding) >> 16);
 }
 
-/* out[i] = x[i] + std * z_i, i < n, z the normals of stream `key`. x may alias out. */
-void noise_add_f32(const float *x, float *out, int64_t n, float std, uint64_t key) {
-    lanes_state st;
-    float z[PER_BLOCK];
-    seed_lanes(&st, key);
-    for (int64_t start = 0; start < n; start += PER_BLOCK) {
-        normal_block(&st, z);
-        int64_t m = n - start < PER_BLOCK ? n - start : PER_BLOCK;
-#pragma omp simd
-        for (int64_t j = 0; j < m; j++) out[start + j] = x[start + j] + std * z[j];
-    }
-}
+static inline float load_f32(const float *x, int64_t i) { return x[i]; }
+static inline void store_f32(float *out, int64_t i, float v) { out[i] = v; }
+static inline float load_bf16(const uint16_t *x, int64_t i) { return bf16_to_f32(x[i]); }
+static inline void store_bf16(uint16_t *out, int64_t i, float v) { out[i] = f32_to_bf16(v); }
 
-void noise_add_bf16(const uint16_t *x, uint16_t *out, int64_t n, float std, uint64_t key) {
-    lanes_state st;
-    float z[PER_BLOCK];
-    seed_lanes(&st, key);
-    for (int64_t start = 0; start < n; start += PER_BLOCK) {
-        normal_block(&st, z);
-        int64_t m = n - start < PER_BLOCK ? n - start : PER_BLOCK;
-#pragma omp simd
-        for (int64_t j = 0; j < m; j++)
-            out[start + j] = f32_to_bf16(bf16_to_f32(x[start + j]) + std * z[j]);
+/* out[i] = x[i] + std * z_i, i < n, z the normals of stream `key`. x may alias out. One loop for
+ * both dtypes; only how an element is read and written differs. */
+#define NOISE_ADD(NAME, T, LOAD, STORE)                                                   \
+    void NAME(const T *x, T *out, int64_t n, float std, uint64_t key) {                  \
+        lanes_state st;                                                                   \
+        float z[PER_BLOCK];                                                               \
+        seed_lanes(&st, key);                                                             \
+        for (int64_t start = 0; start < n; start += PER_BLOCK) {                          \
+            normal_block(&st, z);                                                         \
+            int64_t m = n - start < PER_BLOCK ? n - start : PER_BLOCK;                    \
+            _Pragma("omp simd")                                                           \
+            for (int64_t j = 0; j < m; j++)                                               \
+                STORE(out, start + j, LOAD(x, start + j) + std * z[j]);                   \
+        }                                                                                 \
     }
-}
+
+NOISE_ADD(noise_add_f32, float, load_f32, store_f32)
+NOISE_ADD(noise_add_bf16, uint16_t, load_bf16, store_bf16)

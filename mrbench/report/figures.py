@@ -74,7 +74,7 @@ def _panels(cells: pd.DataFrame, key: str, title, xlabel: str, log_x: bool, supt
         ax.set_visible(False)
     for ax in axes[:, 0]:
         ax.set_ylabel("accuracy (%)")
-    handles, labels = {}, {}
+    handles = {}
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
