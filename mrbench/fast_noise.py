@@ -1,9 +1,9 @@
 """Fast Gaussian noise for the networks' noise layers on CPU (``csrc/gaussian_noise.c``).
 
-``torch.randn`` on CPU draws from a scalar Mersenne twister: ~3.5 ns per value here, ~3 ms of
-every paper-sized GAN iteration (CPU_PERF.md, ``make bench``). The C kernel draws the same
-distribution (N(0, 1), Box-Muller) from 16 vectorised xoshiro128++ generators at ~0.8 ns per
-value and adds it in one pass, in float32 or bfloat16. The kernel is compiled once per machine
+``torch.randn`` on CPU draws from a scalar Mersenne twister: ~3.6 ns per value with the add,
+~3 ms of every paper-sized GAN iteration (``benchmarks/profile_step.py``). The C kernel draws the
+same distribution (N(0, 1), Box-Muller) from 16 vectorised xoshiro128++ generators and adds it in
+one pass, in float32 or bfloat16: ~1.3 ns per value including the call. The kernel is compiled once per machine
 with the system C compiler (``$CC``, default ``cc``) into ``$MRBENCH_KERNEL_DIR`` (default
 ``~/.cache/mrbench/kernels``). On a GPU, with ``MRBENCH_FAST_NOISE=0``, or where the kernel
 cannot be built (then with one warning naming the fix), the noise is ``torch.randn``'s.
