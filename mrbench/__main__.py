@@ -1,7 +1,9 @@
 """`python -m mrbench [overrides]`: one grid point; `python -m mrbench -m +experiment=table1`: a sweep.
 
 A thin shell over `mrbench.runner.run`: Hydra composes the config, the runner does the work.
-In a sweep a failing grid point is recorded (FAILED, with the reason) and the sweep goes on.
+In a sweep a failing grid point is recorded (FAILED, with the reason) and the sweep goes on;
+the sweep then ends with one line per failed point and exit status 1. Unknown keys, bad
+values and an unusable store stop with status 2 before any work; Ctrl-C with status 130.
 """
 from __future__ import annotations
 
@@ -23,17 +25,23 @@ register()
 for noisy in ("alembic", "urllib3"):
     logging.getLogger(noisy).setLevel(logging.WARNING)
 
+INTERRUPTED = ("mrbench: interrupted: the grid point(s) in progress are marked KILLED; run the same command "
+               "again to resume (finished points are kept and skipped)")
+
+
 def _user_errors() -> tuple[type[BaseException], ...]:
+    from mrbench.data.mreo import MREODataError
     from mrbench.protocols import ProtocolError
+    from mrbench.results_store import StoreError
 
-    errors = [ConfigError, ProtocolError, FileNotFoundError]
-    try:
-        from mrbench.data.mreo import MREODataError
+    return ConfigError, ProtocolError, FileNotFoundError, MREODataError, StoreError
 
-        errors.append(MREODataError)
-    except ImportError:  # pragma: no cover - data layer always present in a checkout
-        pass
-    return tuple(errors)
+
+def _outcome(multirun: bool, **fields) -> None:
+    if multirun:
+        from mrbench import tracking
+
+        tracking.record_outcome(HydraConfig.get().sweep.dir, fields)
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
@@ -45,26 +53,46 @@ def main(cfg: DictConfig) -> float | None:
     if multirun:
         os.environ["MRBENCH_GRID_NUM"] = str(hc.job.num)
     model_name = hc.runtime.choices.get("model")
+    overrides = " ".join(hc.overrides.task)
     try:
         result = run(cfg, model_name=model_name)
     except _user_errors() as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
+        _outcome(multirun, status="FAILED", name=overrides, key="", reason=f"{type(exc).__name__}: {exc}")
         if multirun:
             return None
         sys.exit(2)
-    except KeyboardInterrupt:
-        print("mrbench: interrupted; the run is marked KILLED and will rerun next time", file=sys.stderr)
-        raise
     except Exception as exc:
         result = getattr(exc, "mrbench_result", None)
         where = f" [run {result.run_id}, recorded as FAILED]" if result else ""
         print(f"mrbench: grid point failed: {type(exc).__name__}: {exc}{where}", file=sys.stderr, flush=True)
+        _outcome(multirun, status="FAILED", name=result.name if result else overrides,
+                 key=result.key if result else "", reason=f"{type(exc).__name__}: {exc}")
         if multirun:
             return None
         sys.exit(1)
+    status = "busy" if result.status == "RUNNING" else ("skipped" if result.skipped else "ran")
+    _outcome(multirun, status=status, name=result.name, key=result.key, reason="")
     print(result.summary(), flush=True)
     return result.mean
 
 
+def cli(argv: list[str] | None = None) -> None:
+    """Check the command line, then hand it to Hydra; Ctrl-C ends with one line, status 130."""
+    from mrbench.cli_checks import OverrideError, check
+
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        check(args)
+    except OverrideError as exc:
+        print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    try:
+        main()
+    except KeyboardInterrupt:
+        print(INTERRUPTED, file=sys.stderr, flush=True)
+        sys.exit(130)
+
+
 if __name__ == "__main__":
-    main()
+    cli()

@@ -47,7 +47,7 @@ class ProtocolConfig:
 class ProfileConfig:
     name: str = "paper"
     max_folds: dict = field(default_factory=lambda: {"kfold6": None, "loo": None})
-    estimator_params: dict = field(default_factory=dict)
+    # per model (the `model=` choice), the top-level parameters this profile sets
     model_params: dict = field(default_factory=dict)
 
 
@@ -85,12 +85,24 @@ def _table5_window(modality: str, step: int, which: str) -> float:
     return TABLE5_MIC_SECONDS[step] if mic_only else 0.2
 
 
+def _paper_epoch_iterations(objects_per_material, touches_per_object, batch_size) -> int:
+    """Table 6's epoch: floor(training fold / batch) iterations, the training fold being 5/6 of
+    all touches under stratified 6-fold, however small the pool the model is handed."""
+    if objects_per_material is None or touches_per_object is None:
+        raise ConfigError("table 6 sizes the paper's epoch from the data's size: set data.objects_per_material "
+                          "and data.touches_per_object (12 and 100 for MREO)")
+    n_touches = 6 * int(objects_per_material) * int(touches_per_object)
+    return max(1, (n_touches * 5 // 6) // int(batch_size))
+
+
 def register() -> None:
     """Register the schema and resolvers once per process (Hydra needs them before composing)."""
     cs = ConfigStore.instance()
     cs.store(name="mrbench_schema", node=MRBenchConfig)
     if not OmegaConf.has_resolver("table5_window"):
         OmegaConf.register_new_resolver("table5_window", _table5_window)
+    if not OmegaConf.has_resolver("paper_epoch_iterations"):
+        OmegaConf.register_new_resolver("paper_epoch_iterations", _paper_epoch_iterations)
 
 
 def validate(cfg: DictConfig) -> None:

@@ -1,8 +1,10 @@
-"""`make tables`: run every table's sweep (finished grid points are skipped), then compile the report.
+"""`make tables`: run what is missing of every table's sweep, then compile the report.
 
-Each table is one Hydra multirun (`python -m mrbench -m +experiment=tableN ...`) in its own
-process, so it is exactly what a user would type; this driver adds the overall progress and
-ETA across the six sweeps and calls the report compiler at the end.
+For each table the grid (`mrbench.grid`) lists its points; the store is asked once which of
+them are finished; only the rest is launched, as Hydra multiruns (`python -m mrbench -m
++experiment=tableN ...`: exactly what a user would type), each in its own process. With
+nothing left to do a table costs one query. Failed points are listed per table, the report
+is compiled from whatever finished, and the command then exits non-zero.
 """
 from __future__ import annotations
 
@@ -12,9 +14,6 @@ import subprocess
 import sys
 import time
 
-# Grid points per paper table (PROTOCOL.md): used for the overall ETA only.
-GRID_POINTS = {1: 49, 2: 28, 3: 10, 4: 20, 5: 28, 6: 14}
-
 
 def _fmt(seconds: float) -> str:
     m, s = divmod(int(max(0, seconds)), 60)
@@ -22,11 +21,41 @@ def _fmt(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}"
 
 
-def sweep_command(table: int, profile: str, data: str, data_root: str | None, extra: list[str]) -> list[str]:
-    cmd = [sys.executable, "-m", "mrbench", "-m", f"+experiment=table{table}", f"profile={profile}"]
-    if data == "mreo":
-        cmd += ["data=mreo", f"data.root={data_root}"]
-    return cmd + list(extra)
+def data_overrides(data: str, data_root: str | None) -> list[str]:
+    return ["data=mreo", f"data.root={data_root}"] if data == "mreo" else []
+
+
+def sweep_command(table: int, profile: str, extra: list[str]) -> list[str]:
+    return [sys.executable, "-m", "mrbench", "-m", f"+experiment=table{table}", f"profile={profile}", *extra]
+
+
+def _config_overrides(extra: list[str]) -> list[str]:
+    """The overrides that change grid points (Hydra's launcher settings do not)."""
+    return [o for o in extra if not o.lstrip("+").startswith("hydra")]
+
+
+def pending_blocks(table: int, profile: str, extra: list[str], store) -> tuple[int, int, list[list[str]]]:
+    """(points in the table, points already finished, override blocks launching the rest)."""
+    from mrbench import grid
+
+    points = grid.table_points(table, profile, _config_overrides(extra))
+    finished = store.finished_runs([p.key for p in points if p.key])
+    for run in finished.values():  # a point reused from another table (table 5 from table 1)
+        if str(table) not in run.data.tags.get("tables", "").split(","):
+            store.add_table(run.info.run_id, table)
+    pending = [p for p in points if p.key not in finished]
+    return len(points), len(points) - len(pending), grid.blocks(pending, points)
+
+
+def _failed_lines(output_dirs: list[str]) -> list[str]:
+    from mrbench import tracking
+
+    lines = []
+    for d in output_dirs:
+        for o in tracking.read_outcomes(d):
+            if o.get("status") == "FAILED":
+                lines.append(f"{o.get('name')} [key {o.get('key') or '-'}]: {o.get('reason')}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,30 +69,54 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.data == "mreo" and not args.data_root:
         ap.error("--data mreo needs --data-root DIR (make tables DATA=mreo DATA_ROOT=/path/to/processed)")
+    from mrbench.config import register
+    from mrbench.mlflow_store import MlflowStore
+    from mrbench.results_store import StoreError
+
+    register()
+    store = MlflowStore()
+    try:
+        store.check()
+    except StoreError as exc:
+        print(f"mrbench: error: {exc}", file=sys.stderr)
+        return 2
     tables = [int(t) for t in args.tables.split(",") if t]
-    total = sum(GRID_POINTS[t] for t in tables)
-    done, t0 = 0, time.perf_counter()
-    failed = []
+    extra = data_overrides(args.data, args.data_root) + list(args.overrides)
+    t0 = time.perf_counter()
+    failures: dict[int, list[str]] = {}
     for i, table in enumerate(tables):
+        n, done, blocks = pending_blocks(table, args.profile, extra, store)
         elapsed = time.perf_counter() - t0
-        eta = f", ETA {_fmt(elapsed / done * (total - done))}" if done else ""
-        print(f"== make tables: table {table} ({i + 1}/{len(tables)}), grid points {done}/{total} done, "
-              f"elapsed {_fmt(elapsed)}{eta}", flush=True)
-        cmd = sweep_command(table, args.profile, args.data, args.data_root, args.overrides)
-        rc = subprocess.call(cmd, env=os.environ.copy())
-        if rc != 0:
-            failed.append(table)
-            print(f"== make tables: table {table} sweep exited with status {rc}", file=sys.stderr, flush=True)
-        done += GRID_POINTS[table]
+        print(f"== make tables: table {table} ({i + 1}/{len(tables)}): {n} grid points, {done} already finished, "
+              f"{n - done} to run; elapsed {_fmt(elapsed)}", flush=True)
+        dirs = []
+        for j, block in enumerate(blocks):
+            sweep_dir = os.path.abspath(f"multirun/make-tables/{time.strftime('%Y-%m-%d_%H-%M-%S')}-t{table}-{j}")
+            cmd = sweep_command(table, args.profile, [*extra, *block, f"hydra.sweep.dir={sweep_dir}"])
+            rc = subprocess.call(cmd, env=os.environ.copy())
+            dirs.append(sweep_dir)
+            if rc not in (0, 1):
+                failures.setdefault(table, []).append(f"the sweep `{' '.join(cmd[2:])}` exited with status {rc}")
+            if rc == 130:
+                print("== make tables: interrupted; run it again to resume", file=sys.stderr)
+                return 130
+        failures.setdefault(table, []).extend(_failed_lines(dirs))
+        for line in failures[table]:
+            print(f"== make tables: table {table}: FAILED {line}", file=sys.stderr, flush=True)
     print(f"== make tables: sweeps done in {_fmt(time.perf_counter() - t0)}", flush=True)
     if not args.no_report:
         from mrbench.report import compile_report
 
         paths = compile_report(profile=args.profile, source="mreo" if args.data == "mreo" else "simulated")
-        for p in (paths.markdown, paths.latex, paths.results, *paths.figures):
+        for p in (paths.markdown, paths.latex, paths.results, paths.comparisons, paths.verdicts, *paths.figures):
             print(f"wrote {p}")
         print(f"report logged to MLflow run {paths.run_id}")
-    return 1 if failed else 0
+    n_failed = sum(len(v) for v in failures.values())
+    if n_failed:
+        print(f"== make tables: {n_failed} grid point(s) failed (listed above); the report shows what finished",
+              file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

@@ -104,38 +104,81 @@ def experiment_id(experiment_name: str) -> str:
     return init_store(experiment_name)
 
 
-def grid_size(cfg: DictConfig) -> int:
-    """Number of jobs a multirun will launch: the product of its sweep axes."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
+OUTCOMES_FILE = "mrbench-outcomes.jsonl"
 
-    sweeps: dict[str, int] = {}
-    params = OmegaConf.select(cfg, "hydra.sweeper.params") or {}
-    for key, value in params.items():
-        sweeps[str(key)] = len(str(value).split(","))
-    overrides = list(OmegaConf.select(cfg, "hydra.overrides.task") or [])
-    for ov in OverridesParser.create().parse_overrides(overrides):
-        if ov.is_sweep_override():
-            sweeps[ov.get_key_element()] = len(list(ov.sweep_string_iterator()))
-    total = 1
-    for n in sweeps.values():
-        total *= n
-    return total
+
+def record_outcome(sweep_dir: str | os.PathLike, outcome: dict) -> None:
+    """Append one grid point's outcome to the sweep's outcome file (read at the sweep's end
+    by the launching process, whichever launcher ran the job)."""
+    import json
+
+    path = Path(sweep_dir).resolve() / OUTCOMES_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as fh:
+        fh.write(json.dumps(outcome) + "\n")
+
+
+def read_outcomes(sweep_dir: str | os.PathLike) -> list[dict]:
+    import json
+
+    path = Path(sweep_dir).resolve() / OUTCOMES_FILE
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
 class StoreCallback(Callback):
-    """Hydra callback run in the launching process: initialise the store and the experiment
-    once, before any job (local or remote worker) touches them."""
+    """Hydra callback run in the launching process: check the store and create the experiment
+    once, before any job (local or remote worker) touches them; at a sweep's end, one line
+    per failed grid point and a non-zero exit if there was any."""
 
     def _prepare(self, config: DictConfig) -> None:
+        import sys
+
+        from mrbench.mlflow_store import MlflowStore
+        from mrbench.results_store import StoreError
+
         exp_name = OmegaConf.select(config, "experiment_name") or "mrbench"
-        os.environ[EXPERIMENT_ENV] = init_store(exp_name)
+        store = MlflowStore(exp_name, float(OmegaConf.select(config, "stale_hours") or 12))
+        try:
+            store.check()
+        except StoreError as exc:
+            print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
+        os.environ[EXPERIMENT_ENV] = store.experiment_id
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        import sys
+
+        from mrbench.config import ConfigError, validate
+
+        try:  # a bad value stops before the store is even opened
+            validate(config)
+        except ConfigError as exc:
+            print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
         self._prepare(config)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from mrbench.grid import count_jobs
+
         self._prepare(config)
-        os.environ[GRID_TOTAL_ENV] = str(grid_size(config))
+        params = OmegaConf.to_container(config.hydra.sweeper.params or {}, resolve=False)
+        os.environ[GRID_TOTAL_ENV] = str(count_jobs(params, list(config.hydra.overrides.task)))
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        import sys
+
+        outcomes = read_outcomes(config.hydra.sweep.dir)
+        failed = [o for o in outcomes if o.get("status") == "FAILED"]
+        counts = {s: sum(o.get("status") == s for o in outcomes) for s in ("ran", "skipped", "busy", "FAILED")}
+        print(f"mrbench: sweep done: {counts['ran']} ran, {counts['skipped']} already finished, "
+              f"{counts['busy']} running elsewhere, {counts['FAILED']} failed", file=sys.stderr, flush=True)
+        for o in failed:
+            print(f"mrbench: FAILED {o.get('name')} [key {o.get('key')}]: {o.get('reason')}", file=sys.stderr,
+                  flush=True)
+        if failed:
+            raise SystemExit(1)
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, str]:
@@ -255,9 +298,8 @@ def mark_killed(run, reason: str) -> None:
         filter_string=f"tags.`mlflow.parentRunId` = '{run.info.run_id}'",
         run_view_type=ViewType.ACTIVE_ONLY,
     )
-    for child in children:
-        if child.info.status == "RUNNING":
-            c.set_terminated(child.info.run_id, status="KILLED")
+    for child in children:  # finished folds too: none of a killed grid point counts
+        c.set_terminated(child.info.run_id, status="KILLED")
     c.set_tag(run.info.run_id, ERROR_TAG, reason)
     c.set_terminated(run.info.run_id, status="KILLED")
 
@@ -265,5 +307,5 @@ def mark_killed(run, reason: str) -> None:
 __all__ = [
     "RunStatus", "init_store", "experiment_id", "tracking_uri", "client", "StoreCallback",
     "flatten", "log_params", "log_metrics", "log_curves", "start_run", "end_run", "find_runs",
-    "is_orphaned", "mark_killed", "grid_size", "heartbeat",
+    "is_orphaned", "mark_killed", "heartbeat", "record_outcome", "read_outcomes",
 ]

@@ -1,7 +1,9 @@
 """Bad input on the command line gets a clear error before any work starts."""
 import os
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -36,13 +38,60 @@ def test_impossible_values_are_refused_before_work(tmp_path, override, message):
     r = _mrbench(tmp_path, "profile=smoke", "model=svm", override)
     assert r.returncode == 2, r.stderr
     assert message in r.stderr
-    assert not (tmp_path / "mlflow.db").exists() or "grid_point" not in r.stdout
+    assert not (tmp_path / "mlflow.db").exists(), "a refused config still opened (created) the store"
 
 
-def test_wrong_type_is_a_hydra_error(tmp_path):
+def test_wrong_type_names_the_valid_form(tmp_path):
     r = _mrbench(tmp_path, "labeled_pct=abc")
-    assert r.returncode != 0
-    assert "labeled_pct" in r.stderr
+    assert r.returncode == 2
+    assert "labeled_pct=abc is not a number" in r.stderr and "e.g. labeled_pct=4" in r.stderr
+    assert not (tmp_path / "mlflow.db").exists()
+
+
+@pytest.mark.parametrize("override", ["+labled_pct=4", "labled_pct=4", "model.epohcs=3", "+data.rooot=/x"])
+def test_unknown_keys_stop_with_the_close_names(tmp_path, override):
+    r = _mrbench(tmp_path, "profile=smoke", override)
+    assert r.returncode == 2, r.stderr
+    key = override.lstrip("+").split("=")[0]
+    assert f"unknown key {key!r}" in r.stderr and "did you mean" in r.stderr
+    assert not (tmp_path / "mlflow.db").exists()
+
+
+def _store_error(tmp_path, uri, *args):
+    env = dict(os.environ, MRBENCH_HOME=str(tmp_path), MLFLOW_TRACKING_URI=uri)
+    t0 = time.time()
+    r = subprocess.run([sys.executable, "-m", "mrbench", f"hydra.run.dir={tmp_path}/out", "profile=smoke",
+                        "model=svm", f"cache_dir={tmp_path}/cache", *args], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=300)
+    return r, time.time() - t0
+
+
+def test_a_corrupt_store_is_a_store_error_naming_the_fix(tmp_path):
+    db = tmp_path / "mlflow.db"
+    db.write_bytes(b"this is not a database" * 100)
+    r, _ = _store_error(tmp_path, f"sqlite:///{db}")
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert f"sqlite:///{db}" in r.stderr and f"mv {db} {db}.broken" in r.stderr
+    assert "grid point failed" not in r.stderr
+    assert db.read_bytes() == b"this is not a database" * 100, "the store was touched"
+
+
+def test_an_unwritable_store_is_a_store_error_naming_the_fix(tmp_path):
+    (tmp_path / "a_file").write_text("")
+    uri = f"sqlite:///{tmp_path}/a_file/mlflow.db"   # its folder is a file: never writable, even for root
+    r, _ = _store_error(tmp_path, uri)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert uri in r.stderr and "cannot be written" in r.stderr and "MLFLOW_TRACKING_URI" in r.stderr
+
+
+def test_a_dead_tracking_server_is_reported_within_30_seconds(tmp_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    r, seconds = _store_error(tmp_path, f"http://127.0.0.1:{port}")
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert f"http://127.0.0.1:{port}" in r.stderr and "does not answer" in r.stderr
+    assert seconds < 30
 
 
 def test_mreo_without_root_names_the_fix(tmp_path):

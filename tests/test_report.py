@@ -1,8 +1,8 @@
 """The report compiled from a store written the way the runner writes it.
 
-`log_grid_point` writes one parent run exactly as `mrbench.runner.run` does (tags, flattened
-params, per-fold `fold_accuracy` with step = fold, summary metrics, config.yaml / folds.csv /
-predictions.csv / confusion.csv artifacts), without the data layer. The module's store holds
+`log_grid_point` writes one grid point through the runner's own writers (`MlflowStore`'s
+claim, per-fold records and finish; `run_artifacts.write` for the files), without the data
+layer or a model. The module's store holds
 every cell of the paper's six tables on small data, except a few left out on purpose, plus
 a superseded rerun, a FAILED and a RUNNING run, an extra baseline and another profile.
 """
@@ -16,11 +16,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
-from mlflow.entities import Metric, Param, ViewType
+from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
-from mrbench import tracking
+from omegaconf import OmegaConf
+
+from mrbench import run_artifacts, tracking
+from mrbench.evaluation import FoldRecord
+from mrbench.mlflow_store import MlflowStore
 from mrbench.report import compile_report
 from mrbench.report.__main__ import main as report_main
 from mrbench.report.cells import RESULT_COLUMNS
@@ -35,7 +38,7 @@ T5_FT, T5_MIC = ("4", "3", "2", "1", "0.5", "0.2", "0.1"), ("1", "0.7", "0.5", "
 
 def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, labeled_pct=100.0,
                    unlabeled_per_class=None, ft_seconds=4.0, mic_seconds=0.2, seed=0, profile="smoke",
-                   source="simulated", fingerprint="fp-sim-0", correct=(), status="FINISHED", children=False):
+                   source="simulated", fingerprint="fp-sim-0", correct=(), status="FINISHED"):
     """One parent run as the runner logs it; `correct[k]` = right answers in fold k's test set."""
     if table == 5:
         axis, value = (("contact_mic_seconds", f"{mic_seconds:g}") if modality == "contact_mic"
@@ -48,7 +51,7 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
                     "seed": 0},
            "modality": {"name": modality}, "model": {"_target_": f"example.{model}"},
            "protocol": {"name": protocol, "max_folds": None},
-           "profile": {"name": profile, "max_folds": {"kfold6": None, "loo": None}, "estimator_params": {}},
+           "profile": {"name": profile, "max_folds": {"kfold6": None, "loo": None}, "model_params": {}},
            "seed": seed, "labeled_pct": float(labeled_pct), "unlabeled_per_class": unlabeled_per_class,
            "ft_seconds": float(ft_seconds), "mic_seconds": float(mic_seconds), "window_step": None, "table": table,
            "force": False, "device": "cpu", "experiment_name": "mrbench", "cache_dir": ".cache/mrbench"}
@@ -58,49 +61,36 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
             "data.source": source, "data.fingerprint": fingerprint, "code.version": "c0de", "git.commit": "abc1234def",
             "device": "cpu:x86_64 x2 threads", "versions.python": "3.11"}
     name = f"table{table} {model} {modality.replace('_', '+')} {protocol} {value}"
-    run = tracking.start_run(exp_id, name, tags)
     params = tracking.flatten(cfg)
     params.update({"model": model, "modality": modality, "protocol": protocol, "n_folds": str(len(correct))})
-    n_test = N_TEST[protocol]
-    accs = [k / n_test for k in correct]
-    c = tracking.client()
+    # Written through the runner's own store and artifact writer, as a real grid point is.
+    store = MlflowStore()
+    claim = store.claim(tags[tracking.KEY_TAG], name, tags, params)
+    if status == "RUNNING":
+        return claim.run_id
     if status != "FINISHED":
-        tracking.log_params(run, params)
-        tracking.end_run(run, status, None if status == "RUNNING" else "RuntimeError: boom")
-        return run
-    # The runner logs params, per-fold and summary metrics in separate calls; one batch stores the same.
-    now = int(time.time() * 1000)
-    c.log_batch(run, params=[Param(k, v) for k, v in params.items()], metrics=[
-        Metric("fold_accuracy", a, now, k) for k, a in enumerate(accs)] + [
-        Metric(k, v, now, 0) for k, v in {"accuracy_mean": np.mean(accs), "accuracy_std": np.std(accs),
-                                          "n_folds": len(accs), "fit_time_mean": 0.1, "predict_time_mean": 0.01,
-                                          "wall_time": 0.5 * len(accs)}.items()])
-    if children:
-        for k, a in enumerate(accs):
-            child = tracking.start_run(exp_id, f"{name} fold {k}", {tracking.RUN_KIND_TAG: "fold", "fold": str(k),
-                                                                     "model": model}, parent_id=run)
-            tracking.log_metrics(child, {"accuracy": a})
-            tracking.end_run(child)
-    folds, preds = [], []
+        store.fail(claim, "RuntimeError: boom")
+        return claim.run_id
+    n_test = N_TEST[protocol]
+    records, ys, groups = [], [], []
     for k, right in enumerate(correct):
         group = OBJECTS[k] if protocol == "loo" else ""
         y_true = np.full(n_test, k % 6) if protocol == "loo" else np.arange(n_test) % 6
         y_pred = np.where(np.arange(n_test) < right, y_true, (y_true + 1) % 6)
-        folds.append({"fold": k, "test_group": group, "accuracy": right / n_test, "n_test": n_test,
-                      "n_train": 1000, "n_labeled": 100, "fit_time": 0.1})
-        preds.append(pd.DataFrame({"fold": k, "row": np.arange(n_test), "object": group or "obj",
-                                   "y_true": y_true, "y_pred": y_pred}))
-    preds = pd.concat(preds)
-    cm = pd.crosstab(preds.y_true, preds.y_pred).reindex(index=range(6), columns=range(6), fill_value=0)
-    cm.index = cm.columns = MATERIALS
+        offset = sum(map(len, ys))
+        rows = np.arange(offset, offset + n_test)
+        ys.append(y_true)
+        groups.append(np.full(n_test, group or "obj"))
+        records.append(FoldRecord(k, k + 1, group, right / n_test, 0.1, 0.01, 1000, 100, n_test, rows, y_pred))
+    for rec in records:
+        store.record_fold(claim, {**rec.summary(), "model": model}, [])
+    accs = [r.accuracy for r in records]
     with tempfile.TemporaryDirectory() as tmp:
-        Path(tmp, "config.yaml").write_text(yaml.safe_dump(cfg))
-        pd.DataFrame(folds).to_csv(Path(tmp, "folds.csv"), index=False)
-        preds.to_csv(Path(tmp, "predictions.csv"), index=False)
-        cm.to_csv(Path(tmp, "confusion.csv"))
-        c.log_artifacts(run, tmp)
-    tracking.end_run(run)
-    return run
+        files = run_artifacts.write(Path(tmp), OmegaConf.create(cfg), name, records, np.concatenate(ys),
+                                    np.concatenate(groups))
+        store.finish(claim, {"accuracy_mean": np.mean(accs), "accuracy_std": np.std(accs), "n_folds": len(accs),
+                             "fit_time_mean": 0.1, "predict_time_mean": 0.01, "wall_time": 0.5 * len(accs)}, files)
+    return claim.run_id
 
 
 def _correct(mean_pct, protocol, rng, n=None, sd=None):
@@ -155,7 +145,7 @@ def _fill(exp_id):
         if (t, model, modality, value) == SUPERSEDED:
             facts["runs"]["superseded_old"] = log_grid_point(exp_id, correct=_correct(20, protocol, rng), **kw)
             time.sleep(0.01)  # the rerun starts later
-        run = log_grid_point(exp_id, correct=correct, children=(t == 1 and value == "1" and modality == "force"), **kw)
+        run = log_grid_point(exp_id, correct=correct, **kw)
         facts["runs"][(t, model, modality, value)] = run
         if t == 1:
             facts["gan_correct"][(modality, float(value))] = correct

@@ -14,6 +14,8 @@ from mrbench.config import ConfigError
 def _parents(uri):
     c = MlflowClient(uri)
     exp = c.get_experiment_by_name("mrbench")
+    if exp is None:  # nothing was ever opened: the error came before the store
+        return []
     return c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL)
 
 
@@ -41,7 +43,7 @@ def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
 
 
 def test_neural_model_logs_epoch_curves(store, make_cfg):
-    res = runner.run(make_cfg("model=mlp", "profile.estimator_params.epochs=3"), model_name="mlp")
+    res = runner.run(make_cfg("model=mlp", "profile.model_params.mlp.epochs=3"), model_name="mlp")
     c = MlflowClient(store)
     exp = c.get_run(res.run_id).info.experiment_id
     child = c.search_runs([exp], f"tags.`mlflow.parentRunId` = '{res.run_id}'")[0]
@@ -129,29 +131,26 @@ def test_semi_supervised_models_get_unlabeled_rows_and_supervised_do_not(store, 
     runner.run(_spy_cfg(make_cfg, "kfold"), model_name="spy")
     _, y_fit = spy_models.RECORD["fit"][0]
     assert (y_fit == -1).any() and (y_fit != -1).any()
-    est = runner.build_estimator(make_cfg("model=svm").model, 0, {}, "cpu")
+    est = runner.build_estimator(make_cfg("model=svm").model)
     from baselines import is_semi_supervised
 
     assert not is_semi_supervised(est)
 
 
-def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, make_cfg):
-    """`batch_folds=true`: the GAN trains both folds as one stacked model via fit_folds."""
-    import mrbench.gan as gan
+def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, make_cfg, monkeypatch):
+    """`batch_folds=true`: the GAN trains both folds as one stacked model (mrbench.fold_batching)."""
+    import mrbench.fold_batching as fb
 
     calls = []
-    real = gan.GANClassifier.fit_folds
+    real = fb.fit_fold_pipelines
 
-    def spy(self, X, train_rows, y_train, *args, **kwargs):
+    def spy(pipeline, X, train_rows, y_train, **kwargs):
         calls.append([np.asarray(r) for r in train_rows])
-        return real(self, X, train_rows, y_train, *args, **kwargs)
+        return real(pipeline, X, train_rows, y_train, **kwargs)
 
-    gan.GANClassifier.fit_folds = spy
-    try:
-        cfg = make_cfg("model=gan", "batch_folds=true", "labeled_pct=50", "profile.estimator_params.epochs=2")
-        res = runner.run(cfg, model_name="gan")
-    finally:
-        gan.GANClassifier.fit_folds = real
+    monkeypatch.setattr(fb, "fit_fold_pipelines", spy)
+    cfg = make_cfg("model=gan", "batch_folds=true", "labeled_pct=50", "profile.model_params.gan.epochs=2")
+    res = runner.run(cfg, model_name="gan")
     assert res.status == "FINISHED" and len(res.accuracies) == 2
     assert len(calls) == 1 and len(calls[0]) == 2
     from mrbench.protocols import make_folds
@@ -163,16 +162,35 @@ def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, ma
         assert np.array_equal(np.sort(rows), fold.train)
 
 
-def test_table6_pool_keeps_the_paper_epoch_length(store, make_cfg):
-    from mrbench.protocols import make_folds
+def test_table6_epoch_length_is_an_explicit_config_value(make_cfg):
+    """Table 6 sets the GAN's `iterations_per_epoch` in its experiment file: floor(training
+    fold / batch), the training fold being 5/6 of the data, with the profile's batch size."""
+    cfg = runner.prepare(make_cfg("+experiment=table6", "unlabeled_per_class=2"), "gan")
+    n_train = 6 * cfg.data.objects_per_material * cfg.data.touches_per_object * 5 // 6
+    est = runner.build_estimator(cfg.model)
+    assert est.batch_size == 10  # smoke's budget, applied before the interpolation resolves
+    assert est.iterations_per_epoch == n_train // 10
+    assert runner.build_estimator(runner.prepare(make_cfg("model=gan"), "gan").model).iterations_per_epoch is None
 
-    cfg = make_cfg("model=gan", "labeled_pct=50", "unlabeled_per_class=2")
-    windows, _ = runner.load_features(cfg)
-    fold = make_folds(windows.y, windows.groups, "kfold6", 50, 0, unlabeled_per_class=2)[0]
-    est = runner.build_estimator(cfg.model, 0, dict(cfg.profile.estimator_params), "cpu")
-    runner.keep_paper_epoch_length(est, fold)
-    assert len(fold.train) < fold.fold_size
-    assert est.iterations_per_epoch == fold.fold_size // est.batch_size
+
+def test_profile_budgets_are_set_by_name_never_inside_a_nested_estimator(make_cfg):
+    """smoke sets `batch_size` for the GAN and the MLP; a scikit-learn MLP nested in another
+    estimator keeps its own batch_size, and a budget naming a parameter the model lacks stops."""
+    from omegaconf import OmegaConf
+
+    cfg = make_cfg("model=svm")
+    OmegaConf.set_struct(cfg, False)
+    cfg.model = OmegaConf.create({"_target_": "sklearn.ensemble.BaggingClassifier", "n_estimators": 2,
+                                  "estimator": {"_target_": "sklearn.neural_network.MLPClassifier",
+                                                "batch_size": 7, "max_iter": 3}})
+    cfg.profile.model_params["bagging"] = {"n_estimators": 3}
+    est = runner.build_estimator(runner.prepare(cfg, "bagging").model)
+    assert est.n_estimators == 3 and est.estimator.batch_size == 7
+    gan = runner.build_estimator(runner.prepare(make_cfg("model=gan"), "gan").model)
+    assert gan.batch_size == 10 and gan.epochs == 1 and gan.random_state == 0
+    cfg.profile.model_params["bagging"] = {"batch_size": 5}
+    with pytest.raises(ConfigError, match="has no parameter 'batch_size'"):
+        runner.prepare(cfg, "bagging")
 
 
 def test_real_data_path_runs_end_to_end_and_is_tagged_as_such(store, make_cfg, tmp_path):
@@ -193,7 +211,7 @@ def test_real_data_path_runs_end_to_end_and_is_tagged_as_such(store, make_cfg, t
 def _fake_running(cfg, model_name, tags):
     """A RUNNING parent run with this grid point's key, as another worker would leave it."""
     windows, _ = runner.load_features(cfg)
-    key = runner.run_key(cfg, model_name, windows.fingerprint)
+    key = runner.run_key(runner.prepare(cfg, model_name), model_name, windows.fingerprint)
     exp = tracking.experiment_id(cfg.experiment_name)
     run_id = tracking.start_run(exp, "elsewhere", {tracking.RUN_KIND_TAG: "grid_point", tracking.KEY_TAG: key})
     for k, v in tags.items():

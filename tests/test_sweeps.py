@@ -109,9 +109,10 @@ def _wait_for(predicate, timeout):
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
     # Longer GAN training per point so the kill lands inside a run.
-    args = ("+experiment=table3", "profile.estimator_params.epochs=40")
-    proc = subprocess.Popen(_cmd(tmp_path, *args), cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    args = ("+experiment=table3", "profile.model_params.gan.epochs=40")
+    log = open(tmp_path / "first.log", "w")
+    proc = subprocess.Popen(_cmd(tmp_path, *args), cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
     try:
         def running_after_some_finished():
             try:
@@ -126,6 +127,11 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+        log.close()
+    if sig == signal.SIGINT:  # Ctrl-C: one line saying what happened and how to resume, no traceback
+        text = (tmp_path / "first.log").read_text()
+        assert proc.returncode == 130, text[-2000:]
+        assert "mrbench: interrupted" in text and "Traceback" not in text, text[-2000:]
     before = _parents(env)
     finished_before = {r.info.run_id for r in before if r.info.status == "FINISHED"}
     assert any(r.info.status in ("RUNNING", "KILLED") for r in before)
@@ -137,9 +143,14 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
     assert _cells(finished) == Counter({cell: 1 for cell in TABLE3}), "a point was lost or run twice"
     assert finished_before <= {r.info.run_id for r in finished}, "a finished point was rerun"
     killed = [r for r in after if r.info.status == "KILLED"]
-    assert len(killed) == 1 and "killed" in killed[0].data.tags["mrbench.error"].lower() or \
-        "interrupted" in killed[0].data.tags["mrbench.error"].lower()
+    assert len(killed) == 1, [r.data.tags.get("mrbench.error") for r in killed]
+    reason = killed[0].data.tags["mrbench.error"].lower()
+    assert ("interrupted" if sig == signal.SIGINT else "process died") in reason
     assert not [r for r in after if r.info.status == "RUNNING"]
+    c = MlflowClient(env["MLFLOW_TRACKING_URI"])
+    folds = c.search_runs([killed[0].info.experiment_id], f"tags.`mlflow.parentRunId` = '{killed[0].info.run_id}'",
+                          run_view_type=ViewType.ALL)
+    assert all(f.info.status == "KILLED" for f in folds), "a fold of a killed grid point still counts"
 
 
 def test_joblib_launcher_with_two_workers_records_each_point_once(tmp_path, env):
@@ -166,8 +177,13 @@ def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, env):
     (conf / "exploding.yaml").write_text("_target_: spy_models.ExplodingClassifier\n")
     out = subprocess.run(_cmd(tmp_path, f"hydra.searchpath=[file://{tmp_path}/extra_conf]", "model=exploding,svm"),
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.returncode == 1, out.stderr[-3000:]
     assert "recorded as FAILED" in out.stderr
     runs = _parents(env)
     status = {r.data.tags["model"]: r.info.status for r in runs}
     assert status == {"exploding": "FAILED", "svm": "FINISHED"}
+    failed = next(r for r in runs if r.info.status == "FAILED")
+    summary = [line for line in out.stderr.splitlines() if line.startswith("mrbench: FAILED")]
+    assert len(summary) == 1, out.stderr[-3000:]
+    assert failed.data.tags["mrbench.key"] in summary[0] and "FloatingPointError" in summary[0]
+    assert "1 ran" in out.stderr and "1 failed" in out.stderr

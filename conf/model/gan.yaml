@@ -16,6 +16,7 @@ epochs: 100
 iterations_per_epoch: null
 unlabeled_weight: 1.0
 feature_layer: -1
-unlabeled_pool: all
-device: auto
+
+device: ${device}
 precision: float32
+random_state: ${seed}

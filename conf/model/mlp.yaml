@@ -8,5 +8,6 @@ loss: mse
 learning_rate: 1.0e-3
 batch_size: 20
 epochs: 100
-device: auto
+device: ${device}
 precision: float32
+random_state: ${seed}

@@ -5,4 +5,4 @@ profile:
   max_folds:
     kfold6: null
     loo: null
-  estimator_params: {}
+  model_params: {}

@@ -1,0 +1,153 @@
+"""One grid: the grid points of a table, enumerated by Hydra's own sweep machinery.
+
+`jobs` expands a sweep exactly as `python -m mrbench -m ...` would (the experiment's
+`hydra.sweeper.params` plus command-line sweeps, through Hydra's override parser and its
+basic sweeper's cartesian product); `points` composes each job's config and its store key.
+`make tables`, the progress/ETA total and the bench's projections all count from here.
+"""
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+TABLES = (1, 2, 3, 4, 5, 6)
+
+
+def count_jobs(sweeper_params: dict | None, task_overrides: list[str]) -> int:
+    """Jobs a multirun launches for these sweeper params and command-line overrides."""
+    return len(_split(sweeper_params, task_overrides))
+
+
+def _split(sweeper_params: dict | None, task_overrides: list[str]) -> list[list[str]]:
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    args = [f"{k}={v}" for k, v in (sweeper_params or {}).items()] + list(task_overrides)
+    overrides = OverridesParser.create().parse_overrides(args)
+    return BasicSweeper.split_arguments(overrides, None)[0]
+
+
+@contextlib.contextmanager
+def _hydra():
+    """Hydra's compose API on the project's conf/ (outside a running Hydra app)."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from mrbench.config import register
+
+    register()
+    if GlobalHydra.instance().is_initialized():
+        yield
+        return
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        yield
+
+
+def table_overrides(table: int, profile: str, extra: list[str] = ()) -> list[str]:
+    return [f"+experiment=table{table}", f"profile={profile}", *extra]
+
+
+def jobs(overrides: list[str]) -> list[list[str]]:
+    """Each job's override list for a multirun with these command-line overrides."""
+    from hydra import compose
+
+    with _hydra():
+        cfg = compose(config_name="config", overrides=[o for o in overrides if not _is_sweep(o)],
+                      return_hydra_config=True)
+        params = OmegaConf.to_container(cfg.hydra.sweeper.params or {}, resolve=False)
+    return _split(params, overrides)
+
+
+def _is_sweep(override: str) -> bool:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return OverridesParser.create().parse_override(override).is_sweep_override()
+
+
+@dataclass
+class GridPoint:
+    """One job of a sweep: its overrides, composed config, model choice and store key (None
+    when the key cannot be known without loading the data)."""
+
+    overrides: list[str]
+    cfg: DictConfig
+    model_name: str
+    key: str | None
+
+
+def points(overrides: list[str]) -> list[GridPoint]:
+    """The grid points of a multirun, composed as its jobs would be, with their keys."""
+    from hydra import compose
+
+    from mrbench.runner import prepare, run_key
+
+    out = []
+    with _hydra():
+        fixed = [o for o in overrides if not _is_sweep(o)]
+        base = compose(config_name="config", overrides=fixed, return_hydra_config=True)
+        default_model = str(base.hydra.runtime.choices.get("model"))
+        composed: dict[tuple[str, ...], DictConfig] = {}
+        for job in jobs(overrides):
+            chosen = dict(o.lstrip("+").partition("=")[::2] for o in job)
+            model_name = chosen.get("model", default_model)
+            cfg = prepare(_compose_job(job, composed), model_name)
+            out.append(GridPoint(job, cfg, model_name, run_key(cfg, model_name, fingerprint=None)))
+    return out
+
+
+def _compose_job(job: list[str], cache: dict) -> DictConfig:
+    """Hydra's composition of one job, composing each distinct set of config-group choices
+    once and setting the job's scalar values on a copy (what Hydra's own merge does)."""
+    from hydra import compose
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(job)
+    scalars = [o for o in parsed if not o.is_add() and "." not in o.key_or_group and o.key_or_group not in GROUPS
+               and o.package is None] + [o for o in parsed if "." in o.key_or_group and not o.is_add()]
+    structural = [text for text, o in zip(job, parsed) if o not in scalars]
+    base = cache.get(tuple(structural))
+    if base is None:
+        base = cache[tuple(structural)] = compose(config_name="config", overrides=structural)
+    cfg = base.copy()
+    for o in scalars:
+        OmegaConf.update(cfg, o.key_or_group, o.value(), merge=True)
+    return cfg
+
+
+GROUPS = tuple(p.name for p in CONF_DIR.iterdir() if p.is_dir())
+
+
+def table_points(table: int, profile: str, extra: list[str] = ()) -> list[GridPoint]:
+    return points(table_overrides(table, profile, extra))
+
+
+def _swept_keys(all_points: list[GridPoint]) -> list[str]:
+    """Keys whose value differs between jobs, in the sweep's own order."""
+    values: dict[str, set[str]] = {}
+    for p in all_points:
+        for o in p.overrides:
+            k, _, v = o.partition("=")
+            values.setdefault(k, set()).add(v)
+    return [k for k, v in values.items() if len(v) > 1]
+
+
+def blocks(pending: list[GridPoint], all_points: list[GridPoint]) -> list[list[str]]:
+    """Command-line override lists that launch exactly `pending` as Hydra sweeps: the whole
+    sweep (one empty list) when nothing is finished, else one sweep per group of points that
+    differ only in their last swept value (a command-line value replaces the experiment's
+    sweep of that key)."""
+    if len(pending) == len(all_points):
+        return [[]]
+    swept = _swept_keys(all_points)
+    if not swept:
+        return [[]] if pending else []
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for p in pending:
+        chosen = dict(o.partition("=")[::2] for o in p.overrides)
+        head = tuple(f"{k}={chosen[k]}" for k in swept[:-1])
+        groups.setdefault(head, []).append(chosen[swept[-1]])
+    return [[*head, f"{swept[-1]}={','.join(lasts)}"] for head, lasts in groups.items()]

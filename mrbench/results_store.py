@@ -1,0 +1,75 @@
+"""The results store as the runner sees it: look up, claim, record, fail, kill.
+
+The runner never calls MLflow itself; it talks to a `ResultsStore`. `mrbench.mlflow_store`
+is the implementation behind it (SQLite file or tracking server). Another backend (a
+database of your own, a dry run) implements these few methods.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+
+class StoreError(RuntimeError):
+    """The store itself is unusable (corrupt, unwritable, unreachable): not a grid point's
+    failure. The message names the store URI and the fix."""
+
+
+@dataclass
+class Finished:
+    """A grid point already done: its run and per-fold accuracies."""
+
+    run_id: str
+    name: str
+    accuracies: list[float] = field(default_factory=list)
+
+
+@dataclass
+class Busy:
+    """A grid point another live process is running now."""
+
+    run_id: str
+    where: str
+
+
+@dataclass
+class Claim:
+    """This process owns the grid point: it alone runs it and records it in `run_id`."""
+
+    run_id: str
+    key: str
+    name: str
+
+
+class ResultsStore(Protocol):
+    uri: str
+
+    def check(self) -> None:
+        """Raise `StoreError` if the store cannot be read and written (before any work)."""
+
+    def lookup(self, key: str) -> Finished | Busy | None:
+        """The finished (or live running) run of `key`, if any; no side effects but closing
+        runs whose process died."""
+
+    def finished_keys(self, keys: list[str]) -> set[str]:
+        """Which of `keys` have a finished run (one query, for skipping whole sweeps)."""
+
+    def claim(self, key: str, name: str, tags: dict[str, str], params: dict[str, str],
+              force: bool = False) -> Claim | Finished | Busy:
+        """Atomically become the one process that runs `key`, or learn who did."""
+
+    def record_fold(self, claim: Claim, fold: dict, history: list[dict]) -> None:
+        """Record one evaluated fold (metrics, curves) under the claim."""
+
+    def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
+        """Close the claim as FINISHED with summary metrics and artifact files."""
+
+    def fail(self, claim: Claim, reason: str) -> None:
+        """Close the claim (and its fold runs) as FAILED with the reason."""
+
+    def kill(self, claim: Claim, reason: str) -> None:
+        """Close the claim (and its fold runs) as KILLED: it will be rerun."""
+
+    def add_table(self, run_id: str, table: int) -> None:
+        """Note that a finished run also fills `table` (a reused grid point)."""
