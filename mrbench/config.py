@@ -27,8 +27,8 @@ class ConfigError(ValueError):
 class DataConfig:
     source: str = "simulated"
     root: Optional[str] = None
-    objects_per_material: int = 12
-    touches_per_object: int = 100
+    objects_per_material: Optional[int] = 12  # null: accept the count the files hold
+    touches_per_object: Optional[int] = 100  # null: accept any count (real files)
     seed: int = 0
 
 
