@@ -156,3 +156,25 @@ def test_parallel_writers_leave_one_whole_entry(tmp_path):
         t.join()
     np.testing.assert_array_equal(load_arrays(p)[0]["X"], X)
     assert [q.name for q in tmp_path.iterdir()] == ["shared.npz"]
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o002, 0o664), (0o077, 0o600),
+                                         (0o007, 0o660)])
+def test_entries_follow_the_umask(tmp_path, umask, mode):
+    """A cache shared by a group (umask 002) must be readable by it: not mkstemp's 0600."""
+    old = os.umask(umask)
+    try:
+        save_arrays(tmp_path / "e.npz", {"X": np.ones(3, np.float32)})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "e.npz").stat().st_mode & 0o777 == mode
+
+
+def test_feature_cache_files_follow_the_umask(w, tmp_path):
+    old = os.umask(0o002)
+    try:
+        cached_features(w, "force", tmp_path)
+    finally:
+        os.umask(old)
+    files = list(tmp_path.iterdir())
+    assert files and all(f.stat().st_mode & 0o777 == 0o664 for f in files)

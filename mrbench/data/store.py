@@ -1,7 +1,8 @@
 """Atomic, checksummed .npz entries: the one way mrbench caches arrays on disk.
 
 Write: a temporary file in the target folder, fsync, then os.replace, so a reader (another
-worker) sees either the previous entry or the complete new one, never half a file. Read:
+worker) sees either the previous entry or the complete new one, never half a file; entries
+get the mode a plain open() would (0666 less the umask), so a group-shared cache works. Read:
 every array's shape, dtype and sha256 are checked against the header written with it; an
 entry that fails (truncated, corrupt, stale) is deleted and reported as missing, so the
 caller rebuilds it rather than trusting it.
@@ -21,6 +22,21 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
+def current_umask() -> int:
+    """The process umask: from /proc (Linux, no side effect), else by setting and restoring
+    it (a brief window in which another thread's new file would get 022)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def digest(a: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(a).data).hexdigest()
 
@@ -38,6 +54,9 @@ def save_arrays(path: str | os.PathLike, arrays: dict[str, np.ndarray],
         with os.fdopen(fd, "wb") as f:
             np.savez(f, __header__=np.array(json.dumps(header)), **arrays)
             f.flush()
+            # mkstemp creates 0600; give the entry the mode open() would (0666 & ~umask), so a
+            # cache shared by a group is readable by it, before it becomes visible
+            os.fchmod(f.fileno(), 0o666 & ~current_umask())
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
