@@ -64,17 +64,32 @@ keras-env:
 # Browsing and sharing the MLflow store (mrbench/ui.py). Both print the runs-view URL.
 #   make ui     [PORT=5000] [STORE=sqlite:///...|postgresql://...] [ARTIFACTS=/path|s3://...]
 #   make server [same] [HOST=0.0.0.0 for workers on other machines] [WORKERS=4]
-# STORE/ARTIFACTS empty: the project's mlruns/mlflow.db and mlruns/artifacts.
+#               [AUTH=1: MLflow basic auth, admin password from $MLFLOW_AUTH_ADMIN_PASSWORD]
+#               [AUTH_CONFIG=file.ini: MLflow's basic-auth ini (implies AUTH=1)]
+#               [ALLOW_OPEN=1: bind beyond loopback without authentication, on a trusted net]
+# STORE/ARTIFACTS empty: $MLFLOW_BACKEND_STORE_URI, else the project's mlruns/mlflow.db and
+# mlruns/artifacts. A database password belongs in `export MLFLOW_BACKEND_STORE_URI=...`, not in
+# STORE= on make's command line (every local user sees that in ps); the store reaches MLflow by
+# environment either way, and the recipes are not echoed.
 PORT ?= 5000
 STORE ?=
 ARTIFACTS ?=
 HOST ?= 127.0.0.1
 WORKERS ?=
-UI_ARGS = --port $(PORT) $(if $(STORE),--store '$(STORE)') $(if $(ARTIFACTS),--artifacts '$(ARTIFACTS)') $(if $(WORKERS),--workers $(WORKERS))
+AUTH ?=
+AUTH_CONFIG ?=
+ALLOW_OPEN ?=
+UI_ENV = $(if $(STORE),MLFLOW_BACKEND_STORE_URI='$(STORE)')
+UI_ARGS = --port $(PORT) $(if $(ARTIFACTS),--artifacts '$(ARTIFACTS)') $(if $(WORKERS),--workers $(WORKERS))
+SERVER_ARGS = $(if $(filter 1 yes true,$(AUTH)),--auth) $(if $(AUTH_CONFIG),--auth-config '$(AUTH_CONFIG)') $(if $(filter 1 yes true,$(ALLOW_OPEN)),--allow-open)
+STORE_ON_ARGV = $(if $(and $(filter command line,$(origin STORE)),$(findstring @,$(STORE))),$(warning STORE=... on make's command line shows its password in ps; export MLFLOW_BACKEND_STORE_URI=... instead))
 
 ui: $(STAMP)
-	$(PY) -m mrbench.ui ui $(UI_ARGS)
+	$(STORE_ON_ARGV)
+	@$(UI_ENV) $(PY) -m mrbench.ui ui $(UI_ARGS)
 
 # Workers then log to it with: export MLFLOW_TRACKING_URI=http://<this host>:$(PORT)
+# (and, with AUTH, MLFLOW_TRACKING_USERNAME / MLFLOW_TRACKING_PASSWORD).
 server: $(STAMP)
-	$(PY) -m mrbench.ui server --host $(HOST) $(UI_ARGS)
+	$(STORE_ON_ARGV)
+	@$(UI_ENV) $(PY) -m mrbench.ui server --host $(HOST) $(UI_ARGS) $(SERVER_ARGS)

@@ -10,14 +10,25 @@ bare server URL alone leaves a researcher looking at an empty page.
 - `server`: one tracking server that many workers (joblib processes, SLURM jobs) write to via
   `MLFLOW_TRACKING_URI=http://HOST:PORT`, with an explicit artifacts destination that it
   serves (`--serve-artifacts`), on SQLite or any SQLAlchemy URI (PostgreSQL, MySQL).
+  `--auth` runs MLflow's basic-auth app (every request needs a user and password; workers
+  send `MLFLOW_TRACKING_USERNAME`/`MLFLOW_TRACKING_PASSWORD`). Without it the server only
+  binds beyond loopback with `--allow-open`: anyone reaching the port could read, create and
+  delete experiments.
+
+Secrets never go on a command line (any local user sees those in `ps`): the store URI reaches
+MLflow as MLFLOW_BACKEND_STORE_URI, the admin password as MLFLOW_AUTH_ADMIN_PASSWORD or
+inside the auth config file (MLFLOW_AUTH_CONFIG_PATH).
 
 Usable from Python (tests start a server with `start(...)` and stop it with `Server.stop`).
 """
 from __future__ import annotations
 
 import argparse
+import configparser
+import contextlib
 import errno
 import os
+import secrets
 import shlex
 import signal
 import socket
@@ -46,6 +57,105 @@ FILTER_EXAMPLES = (
 
 class UIError(RuntimeError):
     """The server could not be started or did not answer; the message says what to do."""
+
+
+ADMIN_USER_ENV = "MLFLOW_AUTH_ADMIN_USERNAME"  # MLflow's own variables (mlflow.server.auth)
+ADMIN_PASSWORD_ENV = "MLFLOW_AUTH_ADMIN_PASSWORD"
+AUTH_CONFIG_ENV = "MLFLOW_AUTH_CONFIG_PATH"
+STORE_ENV = "MLFLOW_BACKEND_STORE_URI"  # `mlflow server` reads --backend-store-uri from it
+SECRET_KEY_ENV = "MLFLOW_FLASK_SERVER_SECRET_KEY"  # CSRF key the basic-auth app requires
+DEFAULT_PERMISSION = "READ"  # MLflow's default: other users read; the admin grants EDIT
+
+
+@dataclass
+class Auth:
+    """Basic authentication for `mlflow server --app-name basic-auth`: the config file MLflow
+    reads (MLFLOW_AUTH_CONFIG_PATH) and the admin login this process uses itself."""
+
+    config_path: Path
+    username: str
+    password: str = field(repr=False)
+    warnings: list[str] = field(default_factory=list)
+
+
+def auth_setup(config: str | os.PathLike | None = None, *, home: Path | None = None) -> Auth:
+    """The authentication of `make server AUTH=1` / `AUTH_CONFIG=FILE`.
+
+    With `config`: MLflow's basic-auth ini ([mlflow] default_permission, database_uri,
+    admin_username, admin_password); MLFLOW_AUTH_ADMIN_USERNAME/_PASSWORD in the environment
+    take precedence, as in MLflow. Without: the admin password must be in the environment
+    (MLFLOW_AUTH_ADMIN_PASSWORD; user MLFLOW_AUTH_ADMIN_USERNAME, default `admin`) and a
+    config without secrets is written beside the project store (users in mlruns/basic_auth.db).
+    """
+    user_env = os.environ.get(ADMIN_USER_ENV) or None
+    password_env = os.environ.get(ADMIN_PASSWORD_ENV) or None
+    warnings: list[str] = []
+    if config:
+        path = Path(config).expanduser().resolve()
+        if not path.is_file():
+            raise UIError(f"AUTH_CONFIG={config}: no such file. Write one like MLflow's "
+                          "basic_auth.ini ([mlflow] with default_permission, database_uri, "
+                          "admin_username, admin_password), or drop AUTH_CONFIG and export "
+                          f"{ADMIN_PASSWORD_ENV}.")
+        cp = configparser.ConfigParser()
+        try:
+            cp.read(path)
+        except configparser.Error as exc:
+            raise UIError(f"AUTH_CONFIG={path} is not an ini file: {exc}") from None
+        sec = cp["mlflow"] if cp.has_section("mlflow") else {}
+        missing = [k for k in ("default_permission", "database_uri") if not sec.get(k)]
+        if missing:
+            raise UIError(f"AUTH_CONFIG={path} lacks {', '.join(missing)} in its [mlflow] "
+                          "section (e.g. default_permission = READ, database_uri = "
+                          "sqlite:////path/to/basic_auth.db).")
+        username = user_env or sec.get("admin_username") or None
+        password = password_env or sec.get("admin_password") or None
+        if sec.get("admin_password") and path.stat().st_mode & 0o077:
+            warnings.append(f"{path} holds the admin password and other users can read it: "
+                            f"chmod 600 {shlex.quote(str(path))}")
+        where = f"admin_password in {path} or {ADMIN_PASSWORD_ENV}"
+    else:
+        home = home or Path(tracking.default_store()[0][len("sqlite:///"):]).parent
+        home.mkdir(parents=True, exist_ok=True)
+        path = home / "basic_auth.ini"
+        username = user_env or "admin"
+        password = password_env
+        text = ("# Written by `make server AUTH=1` (mrbench/ui.py); holds no password: MLflow\n"
+                f"# reads it from {ADMIN_PASSWORD_ENV} when it creates the admin user.\n"
+                "[mlflow]\n"
+                f"default_permission = {DEFAULT_PERMISSION}\n"
+                f"database_uri = sqlite:///{home / 'basic_auth.db'}\n"
+                f"admin_username = {username}\n"
+                "authorization_function = mlflow.server.auth:authenticate_request_basic_auth\n")
+        if not path.exists() or path.read_text() != text:
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+        where = f"{ADMIN_PASSWORD_ENV} (or AUTH_CONFIG=FILE with admin_password)"
+    if not username:
+        raise UIError(f"authentication needs the admin user name: admin_username in the auth "
+                      f"config or {ADMIN_USER_ENV}.")
+    if not password:
+        raise UIError(
+            f"authentication needs the admin password, from {where}; e.g. `read -rs "
+            f"{ADMIN_PASSWORD_ENV}; export {ADMIN_PASSWORD_ENV}` (never on the command line, "
+            "which other users see in `ps`). At least 12 characters.")
+    if len(password) < 12:
+        raise UIError(f"the admin password must be at least 12 characters (MLflow's rule); "
+                      f"set a longer one in {where}.")
+    return Auth(path, username, password, warnings)
+
+
+def check_exposure(host: str, auth: Auth | None, allow_open: bool) -> None:
+    """Refuse an unauthenticated server beyond loopback unless the user said so."""
+    if host in LOOPBACK or auth is not None or allow_open:
+        return
+    raise UIError(
+        f"refusing to serve the store on {host} without authentication: anyone who can reach "
+        "the port could read, create and delete experiments and runs. Either turn on MLflow's "
+        f"basic auth (`export {ADMIN_PASSWORD_ENV}=...` then `make server HOST={host} AUTH=1`, "
+        "or AUTH_CONFIG=FILE; workers then set MLFLOW_TRACKING_USERNAME/PASSWORD), or, on a "
+        f"network you trust, say so: `make server HOST={host} ALLOW_OPEN=1` (--allow-open).")
 
 
 def store_uris(store: str | None = None, artifacts: str | None = None) -> tuple[str, str]:
@@ -83,6 +193,16 @@ def check_driver(store: str) -> None:
                           f"{Path(sys.executable).parent / 'pip'} install psycopg2-binary") from None
 
 
+def check_auth_app() -> None:
+    """MLflow's basic-auth app needs Flask-WTF (its `auth` extra); say so before a slow start."""
+    try:
+        import flask_wtf  # noqa: F401
+    except ImportError:
+        raise UIError("authentication (MLflow's basic-auth app) needs Flask-WTF, MLflow's "
+                      f"`auth` extra: {Path(sys.executable).parent / 'pip'} install "
+                      "'Flask-WTF<2'") from None
+
+
 def default_workers(kind: str, store: str) -> int | None:
     """One worker for browsing and for SQLite (which serialises writes anyway, and one
     worker starts 4x faster); MLflow's own default for a real database server."""
@@ -112,13 +232,14 @@ def allowed_hosts(host: str, port: int) -> str | None:
 
 def mlflow_command(kind: str = "ui", *, store: str | None = None, artifacts: str | None = None,
                    host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, workers: int | None = None,
-                   extra: Sequence[str] = ()) -> list[str]:
-    """The `mlflow ui|server` command line (MLflow's CLI from this interpreter's venv)."""
+                   extra: Sequence[str] = (), auth: bool = False) -> list[str]:
+    """The `mlflow ui|server` command line (MLflow's CLI from this interpreter's venv). The
+    store is not on it (a database URI may hold a password): see `mlflow_environ`."""
     if kind not in ("ui", "server"):
         raise ValueError(f"kind must be 'ui' or 'server', not {kind!r}")
     store, artifacts = store_uris(store, artifacts)
     workers = workers if workers is not None else default_workers(kind, store)
-    cmd = [sys.executable, "-m", "mlflow", kind, "--backend-store-uri", store,
+    cmd = [sys.executable, "-m", "mlflow", kind,
            "--serve-artifacts", "--artifacts-destination", artifacts,
            "--host", host, "--port", str(port),
            # One access-log line per request (every log_batch of every worker, every UI
@@ -129,7 +250,21 @@ def mlflow_command(kind: str = "ui", *, store: str | None = None, artifacts: str
     hosts = allowed_hosts(host, port)
     if hosts:
         cmd += ["--allowed-hosts", hosts]
+    if auth:
+        cmd += ["--app-name", "basic-auth"]
     return cmd + list(extra)
+
+
+def mlflow_environ(store: str | None = None, auth: Auth | None = None) -> dict[str, str]:
+    """The variables that carry what must not be on the command line: the store URI (and,
+    with `auth`, the auth config path, the admin password and a CSRF key if none is set)."""
+    env = {STORE_ENV: store_uris(store)[0]}
+    if auth is not None:
+        env[AUTH_CONFIG_ENV] = str(auth.config_path)
+        env[ADMIN_USER_ENV] = auth.username
+        env[ADMIN_PASSWORD_ENV] = auth.password
+        env[SECRET_KEY_ENV] = os.environ.get(SECRET_KEY_ENV) or secrets.token_hex(32)
+    return env
 
 
 def local_url(host: str, port: int) -> str:
@@ -192,6 +327,7 @@ class Server:
     experiment_id: str | None = None
     experiment_name: str = DEFAULT_EXPERIMENT
     _log: IO | None = field(default=None, repr=False)
+    auth: Auth | None = None
 
     def runs_url(self, **kwargs) -> str:
         return runs_url(self.url, self.experiment_id, **kwargs)
@@ -258,43 +394,86 @@ def wait_until_ready(server: Server, timeout: float = 120.0) -> None:
                   + (f"\n  log ({server.log_path}):\n{server.log_tail()}" if server.log_path else ""))
 
 
-def find_experiment(tracking_uri: str, name: str = DEFAULT_EXPERIMENT, create: bool = False) -> str | None:
+def find_experiment(tracking_uri: str, name: str = DEFAULT_EXPERIMENT, create: bool = False,
+                    auth: Auth | None = None) -> str | None:
     """The experiment's id through the server; created there (artifacts proxied by the
-    server) when `create`, as the grid's StoreCallback would."""
+    server) when `create`, as the grid's StoreCallback would. With `auth`, as its admin."""
+    from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
-    c = MlflowClient(tracking_uri=tracking_uri)
-    exp = c.get_experiment_by_name(name)
-    if exp is not None:
-        return exp.experiment_id
-    return c.create_experiment(name) if create else None
+    with _credentials(auth):
+        c = MlflowClient(tracking_uri=tracking_uri)
+        try:
+            exp = c.get_experiment_by_name(name)
+            if exp is not None:
+                return exp.experiment_id
+            return c.create_experiment(name) if create else None
+        except MlflowException as exc:
+            if auth is not None and ("401" in str(exc) or "nauthorized" in str(exc)):
+                raise UIError(
+                    f"the server refused the admin login '{auth.username}' ({exc}). MLflow "
+                    "uses the configured admin password only when it first creates the user; "
+                    "give the password the user has in the auth database (database_uri in "
+                    f"{auth.config_path}), or change it there with MLflow's update-password "
+                    "API.") from None
+            raise
+
+
+@contextlib.contextmanager
+def _credentials(auth: Auth | None):
+    """MLflow's client reads its login from MLFLOW_TRACKING_USERNAME/PASSWORD."""
+    if auth is None:
+        yield
+        return
+    keys = ("MLFLOW_TRACKING_USERNAME", "MLFLOW_TRACKING_PASSWORD")
+    old = {k: os.environ.get(k) for k in keys}
+    os.environ.update(dict(zip(keys, (auth.username, auth.password))))
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def start(kind: str = "server", *, store: str | None = None, artifacts: str | None = None,
           host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, workers: int | None = None,
           experiment: str = DEFAULT_EXPERIMENT, log_path: str | Path | None = None,
-          timeout: float = 120.0, extra: Sequence[str] = ()) -> Server:
+          timeout: float = 120.0, extra: Sequence[str] = (), auth: Auth | None = None,
+          allow_open: bool = False) -> Server:
     """Start `mlflow ui|server`, wait until it answers, look up (server: create) the
-    experiment, and return the running `Server`. Output goes to `log_path` if given."""
+    experiment, and return the running `Server`. Output goes to `log_path` if given.
+    `auth`: MLflow's basic-auth app; without it a non-loopback `host` needs `allow_open`."""
+    check_exposure(host, auth, allow_open)
     if port == 0:
         port = free_port(DEFAULT_HOST if host in ("0.0.0.0", "::") else host)
     check_port_free(host, port, kind)
     check_driver(store_uris(store, artifacts)[0])
+    if auth is not None:
+        check_auth_app()
     cmd = mlflow_command(kind, store=store, artifacts=artifacts, host=host, port=port,
-                         workers=workers, extra=extra)
+                         workers=workers, extra=extra, auth=auth is not None)
     log = open(log_path, "ab") if log_path else None
     env = dict(os.environ)
-    env.pop("MLFLOW_TRACKING_URI", None)  # the server's store is --backend-store-uri, not a client URI
+    env.pop("MLFLOW_TRACKING_URI", None)  # the server's store is its own, not a client URI
+    for k in ("MLFLOW_TRACKING_USERNAME", "MLFLOW_TRACKING_PASSWORD"):
+        env.pop(k, None)  # a client login has no business in the server
+    if auth is None:  # an ambient auth config must not switch the plain server's behaviour
+        env.pop(AUTH_CONFIG_ENV, None)
+    env.update(mlflow_environ(store, auth))
     # MLflow 3's job runner (GenAI scorers) adds ~9 processes and seconds of start-up on
     # 2 cores; mrbench never uses it. Set the variable to true to keep it.
     env.setdefault("MLFLOW_SERVER_ENABLE_JOB_EXECUTION", "false")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT if log else None,
                             stdin=subprocess.DEVNULL, start_new_session=True, env=env)
     server = Server(proc, local_url(host, port), cmd, Path(log_path) if log_path else None,
-                    experiment_name=experiment, _log=log)
+                    experiment_name=experiment, _log=log, auth=auth)
     try:
         wait_until_ready(server, timeout)
-        server.experiment_id = find_experiment(server.url, experiment, create=(kind == "server"))
+        server.experiment_id = find_experiment(server.url, experiment,
+                                               create=(kind == "server"), auth=auth)
     except BaseException:
         server.stop()
         raise
@@ -327,8 +506,17 @@ def hint(server: Server, kind: str = "ui") -> str:
         host = server.command[server.command.index("--host") + 1]
         reach = server.url if host in LOOPBACK else f"http://{host_name()}:{server.url.rsplit(':', 1)[1]}"
         lines += ["Workers log here with:",
-                  f"  export MLFLOW_TRACKING_URI={reach}",
-                  "  python -m mrbench -m hydra/launcher=joblib hydra.launcher.n_jobs=2 +experiment=table1"]
+                  f"  export MLFLOW_TRACKING_URI={reach}"]
+        if server.auth is not None:
+            lines += [f"  export MLFLOW_TRACKING_USERNAME={server.auth.username}",
+                      "  read -rs MLFLOW_TRACKING_PASSWORD; export MLFLOW_TRACKING_PASSWORD"
+                      "   # that user's password",
+                      f"  (users and permissions: {server.url}/signup as admin, or "
+                      "mlflow.server.auth.client.AuthServiceClient)"]
+        elif host not in LOOPBACK:
+            lines += ["  (no authentication: anyone reaching this port can change the store)"]
+        lines += ["  python -m mrbench -m hydra/launcher=joblib hydra.launcher.n_jobs=2 "
+                  "+experiment=table1"]
     lines.append("Ctrl-C stops the server.")
     return "\n".join(lines)
 
@@ -344,24 +532,49 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="0: any free port")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="interface to bind (server: 0.0.0.0 for workers on other machines)")
-    p.add_argument("--store", default=None, help="SQLAlchemy URI (default: the project's SQLite store)")
+    p.add_argument("--store", default=None,
+                   help=f"SQLAlchemy URI (default: ${STORE_ENV}, else the project's SQLite store);"
+                        f" with a password export {STORE_ENV} instead (argv shows in ps)")
     p.add_argument("--artifacts", default=None, help="artifacts destination (default: mlruns/artifacts)")
     p.add_argument("--workers", type=int, default=None, help="uvicorn workers (default: 1 on SQLite)")
     p.add_argument("--experiment", default=DEFAULT_EXPERIMENT)
     p.add_argument("--timeout", type=float, default=180.0, help="seconds to wait for the server")
+    p.add_argument("--auth", action="store_true",
+                   help=f"server: MLflow basic auth (admin password from ${ADMIN_PASSWORD_ENV})")
+    p.add_argument("--auth-config", default=None, metavar="FILE",
+                   help="server: MLflow basic-auth ini (implies --auth)")
+    p.add_argument("--allow-open", action="store_true",
+                   help="server: bind beyond loopback without authentication")
     args = p.parse_args(argv)
     if args.kind == "ui" and args.host not in LOOPBACK:
         p.error("`make ui` is for browsing on this machine; use `make server HOST=...` to share")
-    store, artifacts = store_uris(args.store, args.artifacts)
+    if args.kind == "ui" and (args.auth or args.auth_config or args.allow_open):
+        p.error("--auth/--auth-config/--allow-open are for `make server`")
+    if args.store and urllib.parse.urlsplit(args.store).password:
+        print(f"mrbench: warning: the store password is on a command line, where every local "
+              f"user sees it (ps); export {STORE_ENV}=... instead of STORE=/--store.",
+              file=sys.stderr, flush=True)
+    auth = None
+    try:
+        if args.auth or args.auth_config:
+            auth = auth_setup(args.auth_config)
+            for w in auth.warnings:
+                print(f"mrbench: warning: {w}", file=sys.stderr, flush=True)
+        check_exposure(args.host, auth, args.allow_open)
+    except UIError as exc:
+        print(f"mrbench: error: {exc}", file=sys.stderr)
+        return 1
+    store, artifacts = store_uris(args.store or os.environ.get(STORE_ENV), args.artifacts)
     # Ctrl-C, `kill`, or make being stopped: always stop the server's process group. SIGINT is
     # set explicitly because a shell's background job inherits it ignored.
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _interrupt)
-    print(f"mrbench: starting mlflow {args.kind} on {redact(store)} (artifacts: {artifacts}) ...", flush=True)
+    print(f"mrbench: starting mlflow {args.kind} on {redact(store)} (artifacts: {artifacts})"
+          + (f", basic auth ({auth.config_path})" if auth else "") + " ...", flush=True)
     try:
         server = start(args.kind, store=store, artifacts=artifacts, host=args.host,
                        port=args.port, workers=args.workers, experiment=args.experiment,
-                       timeout=args.timeout)
+                       timeout=args.timeout, auth=auth, allow_open=args.allow_open)
     except UIError as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr)
         return 1
