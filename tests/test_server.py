@@ -291,3 +291,14 @@ def test_authenticated_server_refuses_anonymous_and_takes_a_worker(auth_env, tmp
         proc = subprocess.run(cmd + ["force=true"], cwd=tmp_path, env=anon, capture_output=True,
                               text=True, timeout=300)
         assert proc.returncode != 0 and "401" in proc.stdout + proc.stderr
+
+
+def test_make_ui_is_unchanged_loopback_and_without_login(auth_env, tmp_path):
+    """`make ui` browses on this machine as before: no login, even with an admin password in
+    the environment; the auth flags belong to `make server`."""
+    with pytest.raises(SystemExit):
+        ui.main(["ui", "--auth"])
+    with ui.start("ui", port=0, timeout=180, log_path=tmp_path / "ui.log") as server:
+        assert "--app-name" not in server.command and server.url.startswith("http://127.0.0.1:")
+        assert _request(f"{server.url}/api/2.0/mlflow/experiments/search", "POST",
+                        {"max_results": 5}) == 200
