@@ -572,3 +572,46 @@ def test_mreo_without_root_fix(tmp_path, make_cfg):
     clear_memo()
     assert len(load_windows(cfg.data.source, root=cfg.data.root, ft_seconds=FT, mic_seconds=MIC,
                             objects_per_material=2, touches_per_object=3)) == 36
+
+
+def test_simulated_needs_counts_fix(make_cfg):
+    from mrbench.data.sources import clear_memo, load_windows
+
+    with pytest.raises(ValueError) as e:
+        load_windows(objects_per_material=None, touches_per_object=3)
+    a, b = re.findall(r"data\.(objects_per_material|touches_per_object)", str(e.value))
+    assert (a, b) == ("objects_per_material", "touches_per_object") and "12 and 100" in str(e.value)
+    clear_memo()
+    assert len(load_windows(objects_per_material=2, touches_per_object=3, ft_seconds=FT,
+                            mic_seconds=MIC)) == 36
+
+
+def test_window_longer_than_recording_fix():
+    """cut_windows says: use a shorter window; a shorter one then works."""
+    from types import SimpleNamespace
+
+    t = np.tile(np.arange(0, 1.0, 0.01), (2, 1))  # 1 s recorded, contact at 0.2 s
+    tm = np.tile(np.arange(0, 1.0, 1 / 48000), (2, 1))
+    raw = SimpleNamespace(contact_at=[0.2, 0.2], force_time=t, force0=t * 0, force1=t * 0,
+                          temperature_time=t, temperature=t * 0 + 30, contact_time_stamps=tm,
+                          contact=tm * 0, material=[0, 1], object=["a", "b"])
+    with pytest.raises(ValueError, match="Use a shorter window"):
+        cut_windows(raw, 4.0, MIC)
+    assert cut_windows(raw, 0.5, MIC).force0.shape == (2, 50)
+
+
+@pytest.mark.xfail(strict=False, raises=TypeError, reason=(
+    "data.touches_per_object=null passes the schema and the data layer, but "
+    "mrbench.config.validate compares it with 1 and mrbench.runner.load_features calls int() "
+    "on it; both are outside the data layer (issue #15 report)"))
+def test_touches_null_through_the_runner(tmp_path, make_cfg):
+    from mrbench.config import validate
+    from mrbench.runner import load_features
+
+    _write_set(tmp_path, glass={"glass_thing0": _entry(n=2)})
+    cfg = make_cfg("data=mreo", f"data.root={tmp_path}", "data.objects_per_material=2",
+                   "data.touches_per_object=null", f"ft_seconds={FT}", f"mic_seconds={MIC}",
+                   "modality=force")
+    validate(cfg)
+    windows, X = load_features(cfg)
+    assert len(windows) == 35

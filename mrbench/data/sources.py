@@ -67,7 +67,10 @@ def load_windows(source: str = "simulated", *, root: str | os.PathLike | None = 
     ft, mic = float(ft_seconds), float(mic_seconds)
     if kind == "simulated":
         if objects_per_material is None or touches_per_object is None:
-            raise ValueError("simulated data needs objects_per_material and touches_per_object.")
+            raise ValueError(
+                "simulated data needs both counts: set data.objects_per_material and "
+                "data.touches_per_object to numbers (the MREO design: 12 and 100); null "
+                "(accept any count) only applies to real files, data=mreo.")
         return _simulated_windows(int(objects_per_material), int(touches_per_object),
                                   int(seed), ft, mic,
                                   None if cache_dir is None else str(cache_dir))
