@@ -81,12 +81,13 @@ class Auth:
 def auth_setup(config: str | os.PathLike | None = None, *, home: Path | None = None) -> Auth:
     """The authentication of `make server AUTH=1` / `AUTH_CONFIG=FILE`.
 
-    With `config`: MLflow's basic-auth ini ([mlflow] default_permission, database_uri,
+    With `config` (default: $MLFLOW_AUTH_CONFIG_PATH): MLflow's basic-auth ini ([mlflow] default_permission, database_uri,
     admin_username, admin_password); MLFLOW_AUTH_ADMIN_USERNAME/_PASSWORD in the environment
     take precedence, as in MLflow. Without: the admin password must be in the environment
     (MLFLOW_AUTH_ADMIN_PASSWORD; user MLFLOW_AUTH_ADMIN_USERNAME, default `admin`) and a
     config without secrets is written beside the project store (users in mlruns/basic_auth.db).
     """
+    config = config or os.environ.get(AUTH_CONFIG_ENV) or None
     user_env = os.environ.get(ADMIN_USER_ENV) or None
     password_env = os.environ.get(ADMIN_PASSWORD_ENV) or None
     warnings: list[str] = []

@@ -615,3 +615,20 @@ def test_touches_null_through_the_runner(tmp_path, make_cfg):
     validate(cfg)
     windows, X = load_features(cfg)
     assert len(windows) == 35
+
+
+def test_codecs_encode_only_rebuilds_latin1_bytes():
+    assert safe_pickle.loads(pickle.dumps(b"\x00\xffab", protocol=2)) == b"\x00\xffab"
+    raw = pickle.dumps(b"ab", protocol=2).replace(b"latin1", b"rot_13")
+    with pytest.raises(pickle.UnpicklingError, match="codec 'rot_13'"):
+        safe_pickle.loads(raw)
+
+
+def test_grid_between_recorded_samples_is_accepted(tmp_path):
+    """The authors span the grid between the first and last recorded samples inside the
+    window: at 25 Hz force that starts and ends up to one sample (0.04 s) inside it."""
+    e = _entry()
+    e["forceTime"] = [np.linspace(-0.1 + 0.039, FT - 0.039, 50)] * 3
+    e["contactTime"] = [np.linspace(-MIC / 2 + 2.8e-5, MIC / 2 - 2.8e-5, 2400)] * 3
+    _write_set(tmp_path, wood={"wood_thing0": e})
+    assert len(_load(tmp_path, touches_per_object=3)) == 36

@@ -302,3 +302,13 @@ def test_make_ui_is_unchanged_loopback_and_without_login(auth_env, tmp_path):
         assert "--app-name" not in server.command and server.url.startswith("http://127.0.0.1:")
         assert _request(f"{server.url}/api/2.0/mlflow/experiments/search", "POST",
                         {"max_results": 5}) == 200
+
+
+def test_auth_config_from_mlflows_own_variable(auth_env, monkeypatch, tmp_path):
+    ini = tmp_path / "mine.ini"
+    ini.write_text(f"[mlflow]\ndefault_permission = NO_PERMISSIONS\n"
+                   f"database_uri = sqlite:///{tmp_path}/users.db\nadmin_username = boss\n")
+    ini.chmod(0o600)
+    monkeypatch.setenv("MLFLOW_AUTH_CONFIG_PATH", str(ini))
+    a = ui.auth_setup()  # password from MLFLOW_AUTH_ADMIN_PASSWORD, the rest from the file
+    assert (a.config_path, a.username, a.password) == (ini, "boss", PASSWORD)

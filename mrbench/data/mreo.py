@@ -225,8 +225,8 @@ def load_mreo(root: str | Path, ft_seconds: float = 4.0, mic_seconds: float = 0.
                 length = sig[TIME_OF[k][0]].shape[1]
                 if k == "contactTime":
                     span, tol = mic_seconds, max(0.002, 0.05 * mic_seconds)
-                else:  # raw force is 25 Hz: the grid may start/end up to a sample inside
-                    span, tol = PRE_CONTACT + ft_seconds, 0.05
+                else:  # raw force is 25 Hz: the grid may start and end up to a sample inside
+                    span, tol = PRE_CONTACT + ft_seconds, 0.1
                 _time_matrix(entry[k], path, obj, k, length, span, tol)
             touches[obj] = (material, n)
             for k in SIGNAL_KEYS:

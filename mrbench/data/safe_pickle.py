@@ -37,12 +37,21 @@ class RefusedGlobal(pickle.UnpicklingError):
         super().__init__(f"refused global {module}.{name}")
 
 
+def _latin1_encode(text, encoding="latin1", errors="strict"):
+    """`_codecs.encode` as Python 3 pickles bytes (text, 'latin1'); no other codec."""
+    if encoding not in ("latin1", "latin-1", "iso-8859-1") or not isinstance(text, str):
+        raise pickle.UnpicklingError(f"refused _codecs.encode with codec {encoding!r}")
+    return text.encode("latin1", errors)
+
+
 class SafeUnpickler(pickle.Unpickler):
     """`pickle.Unpickler` that resolves only ALLOWED_GLOBALS."""
 
     def find_class(self, module: str, name: str):
         if (module, name) not in ALLOWED_GLOBALS:
             raise RefusedGlobal(module, name)
+        if (module, name) == ("_codecs", "encode"):
+            return _latin1_encode
         if module.startswith("numpy.core."):  # numpy 2 keeps numpy.core only as a warning shim
             import numpy as np
 
