@@ -183,13 +183,12 @@ def test_error_is_a_value_error():
 # ---------------------------------------------------------------- files from elsewhere
 import os  # noqa: E402
 import re  # noqa: E402
-import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from mrbench.data import safe_pickle  # noqa: E402
-from mrbench.data.mreo import UnsafePickleError  # noqa: E402
+from mrbench.data.mreo import TIME_KEYS, UnsafePickleError  # noqa: E402
 
 
 class _Payload:
@@ -437,13 +436,10 @@ def test_time_array_length_differs_from_its_signal(tmp_path):
 def test_absolute_clock_times_are_accepted(tmp_path):
     """Only the span is checked: times on the recording's own clock (ROS stamps) pass."""
     e = _entry()
-    for k in TIME_KEYS_:
+    for k in TIME_KEYS:
         e[k] = [a + 1.5e9 for a in e[k]]
     _write_set(tmp_path, metal={"metal_thing0": e})
     assert len(_load(tmp_path, touches_per_object=3)) == 36
-
-
-TIME_KEYS_ = ("forceTime", "temperatureTime", "contactTime")
 
 
 def test_errors_reach_callers_through_load_windows(tmp_path):
