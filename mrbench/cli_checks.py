@@ -116,12 +116,27 @@ def _overrides(args: list[str]) -> list[str]:
     return out
 
 
+def _check_choice(group: str, ov, conf_dirs: list[Path]) -> None:
+    """`model=nope`: name the choices (Hydra would too, in a traceback-like block, exit 1)."""
+    choices = sorted({p.stem for d in conf_dirs for p in (d / group.replace(".", "/")).glob("*.yaml")})
+    values = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.get_value_element_as_str()]
+    for value in values:
+        if value not in choices and value not in ("null", "None"):
+            close = difflib.get_close_matches(value, choices, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            new = (f"; a new model is one file, conf/model/{value}.yaml (README: Adding a baseline)"
+                   if group == "model" else "")
+            raise OverrideError(f"unknown {group} {value!r}{hint}: choose one of {', '.join(choices)}, e.g. "
+                                f"{group}={choices[0] if choices else '...'}{new}")
+
+
 def check(args: list[str]) -> None:
     """Raise `OverrideError` for the first override whose key is unknown or whose number is not one."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
-    file_keys, groups = _file_keys([CONF_DIR, *_extra_conf_dirs(args)])
+    conf_dirs = [CONF_DIR, *_extra_conf_dirs(args)]
+    file_keys, groups = _file_keys(conf_dirs)
     known = _schema_keys() | file_keys | groups
     parser = OverridesParser.create()
     for text in _overrides(args):
@@ -130,9 +145,11 @@ def check(args: list[str]) -> None:
         except HydraException:
             continue  # Hydra reports its own grammar errors
         key = ov.key_or_group
-        if key == "hydra" or key.startswith(("hydra.", "hydra/", "profile.model_params.")) or key in groups \
-                or ov.is_delete():
-            continue  # Hydra's own settings, a config-group choice, a deletion
+        if key in groups and not ov.is_delete():
+            _check_choice(key, ov, conf_dirs)
+            continue
+        if key == "hydra" or key.startswith(("hydra.", "hydra/", "profile.model_params.")) or ov.is_delete():
+            continue  # Hydra's own settings, a deletion
         if key not in known:
             close = difflib.get_close_matches(key, sorted(known), n=4, cutoff=0.6)
             hint = f"did you mean {', '.join(close)}? " if close else ""

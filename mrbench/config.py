@@ -133,8 +133,9 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"unknown data source {cfg.data.source!r}; use data=sim or data=mreo data.root=DIR")
     if cfg.data.source == "mreo" and not cfg.data.root:
         raise ConfigError("data=mreo needs the folder of the processed pickles: data.root=/path/to/processed")
-    if cfg.data.objects_per_material < 1 or cfg.data.touches_per_object < 1:
-        raise ConfigError("data.objects_per_material and data.touches_per_object must be >= 1")
+    if any(v is not None and v < 1 for v in (cfg.data.objects_per_material, cfg.data.touches_per_object)):
+        raise ConfigError("data.objects_per_material and data.touches_per_object must be >= 1 "
+                          "(or null, for data=mreo, to accept the files' own counts)")
     if str(cfg.batch_folds) not in ("auto", "true", "false", "True", "False"):
         raise ConfigError(f"batch_folds={cfg.batch_folds} must be auto, true or false")
     if not isinstance(cfg.model, (dict, DictConfig)) or "_target_" not in cfg.model:

@@ -19,9 +19,9 @@ def _mrbench(tmp_path, *args, timeout=120):
 
 def test_unknown_model_lists_the_choices(tmp_path):
     r = _mrbench(tmp_path, "model=nope")
-    assert r.returncode != 0
-    err = r.stderr + r.stdout
-    assert "Could not find 'model/nope'" in err
+    assert r.returncode == 2
+    err = r.stderr
+    assert "unknown model 'nope'" in err and "conf/model/nope.yaml" in err
     for choice in ("gan", "svm", "mlp"):
         assert choice in err
 

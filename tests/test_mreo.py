@@ -596,10 +596,6 @@ def test_window_longer_than_recording_fix():
     assert cut_windows(raw, 0.5, MIC).force0.shape == (2, 50)
 
 
-@pytest.mark.xfail(strict=False, raises=TypeError, reason=(
-    "data.touches_per_object=null passes the schema and the data layer, but "
-    "mrbench.config.validate compares it with 1 and mrbench.runner.load_features calls int() "
-    "on it; both are outside the data layer (issue #15 report)"))
 def test_touches_null_through_the_runner(tmp_path, make_cfg):
     from mrbench.config import validate
     from mrbench.runner import load_features
