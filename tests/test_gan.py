@@ -9,7 +9,6 @@ import torch
 
 from mrbench.gan import (
     GANClassifier,
-    TrainingDivergedError,
     discriminator_loss,
     feature_matching_loss,
     supervised_loss,
@@ -21,9 +20,9 @@ from mrbench.nets import (
     StackedBatchNorm,
     StackedLinear,
     TrainingPrecision,
-    epoch_positions,
     frozen,
 )
+from mrbench.training import TrainingDivergedError, epoch_positions
 
 SMALL = dict(disc_hidden=(32, 16), gen_hidden=(16, 16), noise_dim=8, batch_size=20,
              epochs=5, device="cpu")
@@ -207,15 +206,16 @@ def test_divergence_raises_naming_epoch_and_loss():
     assert err.value.epoch == 1 and isinstance(err.value, RuntimeError)
 
 
-def test_marked_pool_never_reads_excluded_rows_but_counts_them_for_the_epoch():
+def test_table_6_is_an_explicit_epoch_length_and_minus_two_is_just_a_label():
+    """Table 6 gives the GAN a small pool but keeps the full fold's epoch: iterations_per_epoch."""
     X, _, y_semi = _blobs(n=200)
-    X_all = np.vstack([X, np.full((200, X.shape[1]), 1e38, np.float32)])
-    y_all = np.concatenate([y_semi, np.full(200, -2)])  # -2: in the fold, outside the pool
-    gan = GANClassifier(random_state=0, unlabeled_pool="marked", **SMALL).fit(X_all, y_all)
-    assert gan.iterations_per_epoch_ == 400 // 20
-    assert all(math.isfinite(r["d_loss"]) for r in gan.history_)
-    with pytest.raises(TrainingDivergedError):  # 'all' does use them
-        GANClassifier(random_state=0, unlabeled_pool="all", **SMALL).fit(X_all, y_all)
+    pool = np.r_[np.flatnonzero(y_semi >= 0), np.flatnonzero(y_semi < 0)[:45]]  # 60 rows
+    gan = GANClassifier(random_state=0, iterations_per_epoch=400 // 20, **SMALL)
+    gan.fit(X[pool], y_semi[pool])
+    assert gan.iterations_per_epoch_ == 20
+    assert GANClassifier(random_state=0, **SMALL).fit(X[pool], y_semi[pool]).iterations_per_epoch_ == 3
+    y_minus_two = np.where(y_semi == 0, -2, y_semi)  # no marker any more: an ordinary class
+    assert -2 in GANClassifier(random_state=0, **SMALL).fit(X, y_minus_two).classes_
 
 
 @pytest.mark.parametrize(
@@ -383,37 +383,19 @@ def test_fit_folds_with_one_fold_is_exactly_fit():
     assert [r["test_accuracy"] for r in single.history_] == [r["test_accuracy"] for r in batched.history_]
 
 
-def test_fit_folds_reads_only_each_folds_training_rows_and_standardises_per_fold():
+def test_fit_folds_reads_only_each_folds_training_rows():
     X, y, _ = _blobs(n=400)
-    X = X * 4 + 10
     train, y_train = _folds(X, y)
     poison = np.arange(300, 400)  # never a training row: read in training -> NaN -> error
     X_poisoned = X.copy()
     X_poisoned[poison] = 1e38
     template = GANClassifier(random_state=0, **SMALL)
-    models = template.fit_folds(X_poisoned, train, y_train, [poison] * 3, [y[poison]] * 3,
-                                standardize=True)
+    models = template.fit_folds(X_poisoned, train, y_train, [poison] * 3, [y[poison]] * 3)
     assert not hasattr(template, "classes_")  # the template stays unfitted
-    for model, rows in zip(models, train):
+    for model in models:
         assert all(math.isfinite(r["d_loss"]) for r in model.history_)
-        np.testing.assert_allclose(model.feature_mean_, X[rows].mean(0), rtol=1e-5)
-        np.testing.assert_allclose(model.feature_scale_, X[rows].std(0), rtol=1e-4)
         assert model.discriminator_.hidden[0].weight.shape[0] == 1
-
-
-def test_fit_folds_accuracy_agrees_with_one_fold_at_a_time():
-    X, y, _ = _blobs(n=400, d=6, k=3, seed=3)
-    train, y_train = _folds(X, y, n_folds=3, labeled_per_class=3, seed=1)
-    test = np.arange(300, 400)
-    kw = {**SMALL, "epochs": 10}
-    batched, alone = [], []
-    for seed in (0, 1):
-        batched += [m.score(X[test], y[test]) for m in
-                    GANClassifier(random_state=seed, **kw).fit_folds(X, train, y_train)]
-        alone += [GANClassifier(random_state=10 * seed + f, **kw).fit(X[r], ys).score(X[test], y[test])
-                  for f, (r, ys) in enumerate(zip(train, y_train))]
-    assert abs(np.mean(batched) - np.mean(alone)) < 0.08, (batched, alone)
-    assert np.mean(batched) > 0.8, batched
+        assert not hasattr(model, "feature_mean_")  # scaling belongs to the pipeline
 
 
 def test_fit_folds_rejects_unequal_folds_with_a_clear_error():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from baselines.mlp import MLPClassifier
-from mrbench.gan import TrainingDivergedError
+from baselines.mlp import MLPClassifier, one_hot_mse
 from mrbench.nets import Discriminator
+from mrbench.training import TrainingDivergedError
 
 SMALL = dict(hidden=(32, 16), epochs=10, device="cpu")
 
@@ -49,11 +49,10 @@ def test_learns_separable_data_with_either_loss(loss):
 
 
 def test_mse_loss_is_against_one_hot_targets():
-    mlp = MLPClassifier()
     out = torch.tensor([[[0.5, 0.0, 0.0], [0.0, 2.0, 1.0]]])
     y = torch.tensor([[0, 1]])
     expected = ((0.5 - 1) ** 2 + (2 - 1) ** 2 + 1.0) / 6
-    assert mlp._batch_loss(out, y).item() == pytest.approx(expected)
+    assert one_hot_mse(out, y).item() == pytest.approx(expected)
 
 
 def test_ignores_unlabeled_rows():
@@ -99,16 +98,13 @@ def test_bfloat16_and_paper_sized_network():
     assert mlp.predict(X).shape == (40,)
 
 
-def test_fit_folds_one_fold_is_fit_and_folds_standardise_on_their_own_rows():
+def test_fit_folds_one_fold_is_fit_and_several_folds_learn():
     X, y = _data(n=200)
-    X = X * 3 + 5
     tr = np.arange(120)
     single = MLPClassifier(random_state=2, **SMALL).fit(X[tr], y[tr])
     [batched] = MLPClassifier(random_state=2, **SMALL).fit_folds(X, [tr], [y[tr]])
     assert np.array_equal(single.predict_proba(X), batched.predict_proba(X))
     folds = [np.arange(0, 120), np.arange(80, 200)]
     models = MLPClassifier(random_state=0, **{**SMALL, "epochs": 30}).fit_folds(
-        X, folds, [y[r] for r in folds], standardize=True)
-    for model, rows in zip(models, folds):
-        np.testing.assert_allclose(model.feature_mean_, X[rows].mean(0), rtol=1e-5)
-        assert model.score(X, y) > 0.9
+        X, folds, [y[r] for r in folds])
+    assert all(model.score(X, y) > 0.9 for model in models)
