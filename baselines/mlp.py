@@ -9,13 +9,17 @@ holds its losses and its step (``_MLPStep``); the loop is ``mrbench.training.tra
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
 from sklearn.utils._param_validation import StrOptions
 
-from mrbench.net_estimator import SHARED_CONSTRAINTS, LayerWidths, NetClassifierBase
+from mrbench.net_estimator import (
+    SHARED_CONSTRAINTS,
+    LayerWidths,
+    NetClassifierBase,
+    with_shared_docs,
+)
 from mrbench.nets import Discriminator, autocast
 from mrbench.training import StackedRows, TrainingStep, adam, epoch_positions
 
@@ -37,8 +41,9 @@ def cross_entropy(out: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 _LOSSES = {"mse": one_hot_mse, "cross_entropy": cross_entropy}
 
 
+@with_shared_docs
 class MLPClassifier(NetClassifierBase):
-    """The "supervised discriminator" as a scikit-learn classifier (defaults = the paper).
+    """The "supervised discriminator" as a scikit-learn classifier (defaults = the paper's values).
 
     Supervised: rows labeled -1 are dropped, so handing it a semi-supervised ``y`` trains it on
     the labeled part only, exactly what the runner would give it.
@@ -46,63 +51,38 @@ class MLPClassifier(NetClassifierBase):
     Parameters
     ----------
     hidden : list or tuple of int, default=(1000, 500, 250, 250, 250)
-        Hidden widths, ReLU (paper: the GAN's discriminator, 1000, 500, 250, 250, 250).
-    input_noise_std : float >= 0, default=0.3
-        Std of the Gaussian noise on the input while training (paper: 0.3).
-    hidden_noise_std : float >= 0, default=0.5
-        Std of the noise after all hidden layers but the last, while training (paper: 0.5).
+        Hidden widths, ReLU: the GAN's discriminator (paper: 1000, 500, 250, 250, 250, with
+        its noise, input 0.3, hidden 0.5).
     loss : {'mse', 'cross_entropy'}, default='mse'
         'mse' (paper: Keras' mean squared error against one-hot targets on the linear
         outputs) or softmax cross-entropy.
-    learning_rate : float > 0, default=1e-3
-        Adam's step size (paper: Keras' default 1e-3).
-    beta1 : float in [0, 1), default=0.9
-        Adam's first-moment decay (paper: Keras' 0.9).
-    beta2 : float in [0, 1), default=0.999
-        Adam's second-moment decay (paper: Keras' 0.999).
-    adam_epsilon : float >= 0, default=1e-8
-        Adam's epsilon (paper: Keras' 1e-8).
     batch_size : int >= 1, default=20
         Rows per batch; an epoch's last batch may be smaller, as in Keras (paper: 20).
-    epochs : int >= 0, default=100
-        Training epochs, reshuffled each (paper: 100).
-    random_state : int, RandomState instance or None, default=None
-        Seeds weight init and training noise; the same value and data give the same model on CPU.
-    device : {'auto', 'cpu', 'cuda', 'cuda:N'}, default='auto'
-        Where to train; 'auto' is CUDA when present.
     precision : {'float32', 'bfloat16'}, default='float32'
         'bfloat16' autocasts the forward pass; the loss stays float32.
-    verbose : int or bool, default=False
-        Print one line per epoch.
+    {shared_parameters}
 
     Attributes
     ----------
-    classes_ : ndarray of shape (n_classes,)
-        Sorted labels seen in ``fit`` (-1 excluded).
-    n_features_in_ : int
-        Number of features seen in ``fit``.
+    {shared_attributes}
     discriminator_ : mrbench.nets.Discriminator
         The trained network (one model on the model axis).
-    device_ : torch.device
-        Where the network lives.
-    n_iter_ : int
-        Epochs run.
     history_ : list of dict
         Per epoch: ``epoch``, ``loss``, ``train_accuracy`` (over the epoch's batches, with
         training noise), ``seconds``, and ``test_accuracy`` with ``eval_set``.
 
     Notes
     -----
+    The paper fits it with Keras' default Adam (learning rate 1e-3, beta1 0.9, beta2 0.999,
+    epsilon 1e-8) for 100 epochs, with the GAN's noise (0.3, 0.5): the defaults.
     ``predict_proba`` is the softmax of the outputs; with 'mse' they are regression scores,
     so these are a ranking more than calibrated probabilities.
 
     Examples
     --------
-    >>> import numpy as np
+    >>> from sklearn.datasets import make_blobs
     >>> from baselines.mlp import MLPClassifier
-    >>> rng = np.random.RandomState(0)
-    >>> y = np.arange(60) % 3
-    >>> X = (rng.randn(60, 4) + 3 * y[:, None]).astype(np.float32)
+    >>> X, y = make_blobs(n_samples=60, n_features=4, centers=3, random_state=0)
     >>> mlp = MLPClassifier(hidden=(8, 8), epochs=1, random_state=0, device="cpu").fit(X, y)
     >>> mlp.classes_, mlp.predict(X[:4]).shape, sorted(mlp.history_[0])
     (array([0, 1, 2]), (4,), ['epoch', 'loss', 'seconds', 'train_accuracy'])
@@ -114,38 +94,11 @@ class MLPClassifier(NetClassifierBase):
         "loss": [StrOptions(set(_LOSSES))],
     }
 
-    def __init__(
-        self,
-        *,
-        hidden: Sequence[int] = (1000, 500, 250, 250, 250),
-        input_noise_std: float = 0.3,
-        hidden_noise_std: float = 0.5,
-        loss: str = "mse",
-        learning_rate: float = 1e-3,
-        beta1: float = 0.9,
-        beta2: float = 0.999,
-        adam_epsilon: float = 1e-8,
-        batch_size: int = 20,
-        epochs: int = 100,
-        random_state=None,
-        device: str = "auto",
-        precision: str = "float32",
-        verbose: bool = False,
-    ):
-        self.hidden = hidden
-        self.input_noise_std = input_noise_std
-        self.hidden_noise_std = hidden_noise_std
-        self.loss = loss
-        self.learning_rate = learning_rate
-        self.beta1 = beta1
-        self.beta2 = beta2
-        self.adam_epsilon = adam_epsilon
-        self.batch_size = batch_size
-        self.epochs = epochs
-        self.random_state = random_state
-        self.device = device
-        self.precision = precision
-        self.verbose = verbose
+    def __init__(self, *, hidden=(1000, 500, 250, 250, 250), loss="mse", batch_size=20,
+                 precision="float32", input_noise_std=0.3, hidden_noise_std=0.5,
+                 learning_rate=1e-3, beta1=0.9, beta2=0.999, adam_epsilon=1e-8, epochs=100,
+                 random_state=None, device="auto", verbose=False):
+        self._store_init_arguments(locals())
 
     def _make_step(self, data, n_classes, init_gen, rng, device) -> _MLPStep:
         return _MLPStep(self, data, n_classes, init_gen, rng, device)

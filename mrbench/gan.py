@@ -11,14 +11,18 @@ This file holds the GAN's losses and its step (``_GANStep``); the loop around th
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from numbers import Integral, Real
 
 import torch
 import torch.nn.functional as F
 from sklearn.utils._param_validation import Interval, StrOptions
 
-from mrbench.net_estimator import SHARED_CONSTRAINTS, LayerWidths, NetClassifierBase
+from mrbench.net_estimator import (
+    SHARED_CONSTRAINTS,
+    LayerWidths,
+    NetClassifierBase,
+    with_shared_docs,
+)
 from mrbench.nets import Discriminator, Generator, TrainingPrecision, frozen
 from mrbench.training import StackedRows, TrainingDivergedError, TrainingStep, adam, epoch_positions
 
@@ -75,8 +79,9 @@ def feature_matching_loss(feat_fake: torch.Tensor, feat_real: torch.Tensor) -> t
 # ----------------------------------------------------------------------------- estimator
 
 
+@with_shared_docs
 class GANClassifier(NetClassifierBase):
-    """The paper's semi-supervised GAN as a scikit-learn classifier (defaults = the paper).
+    """The paper's semi-supervised GAN as a scikit-learn classifier (defaults = the paper's values).
 
     Rows labeled -1 are unlabeled data; every row given to ``fit`` (labeled or not) feeds the
     real/fake loss, as in the paper. Features should be standardised by the caller (a
@@ -84,32 +89,19 @@ class GANClassifier(NetClassifierBase):
 
     Parameters
     ----------
-    noise_dim : int, default=100
+    noise_dim : int >= 1, default=100
         Size of the generator's standard-normal input (paper: 100).
     gen_hidden : list or tuple of int, default=(500, 500)
         Generator hidden widths, softplus, batch norm after the first (paper: 500, 500).
-    gen_bn_eps : float, default=2e-5
+    gen_bn_eps : float > 0, default=2e-5
         Epsilon of the generator's batch norm (paper: 2e-5).
     gen_bn_momentum : float in (0, 1], default=0.9
         Keras' convention: the fraction of the running statistics kept per batch (paper: 0.9).
     disc_hidden : list or tuple of int, default=(1000, 500, 250, 250, 250)
-        Discriminator hidden widths, ReLU (paper: 1000, 500, 250, 250, 250).
-    input_noise_std : float >= 0, default=0.3
-        Std of the Gaussian noise added to the input while training (paper: 0.3).
-    hidden_noise_std : float >= 0, default=0.5
-        Std of the noise after every hidden layer but the last, while training (paper: 0.5).
-    learning_rate : float > 0, default=6e-4
-        Adam's step size for both networks (paper: 6e-4).
-    beta1 : float in [0, 1), default=0.5
-        Adam's first-moment decay (paper: 0.5).
-    beta2 : float in [0, 1), default=0.999
-        Adam's second-moment decay (paper: 0.999).
-    adam_epsilon : float >= 0, default=1e-8
-        Adam's epsilon (paper: Keras' 1e-8).
+        Discriminator hidden widths, ReLU (paper: 1000, 500, 250, 250, 250); noise after all
+        but the last (paper: input 0.3, hidden 0.5).
     batch_size : int >= 1, default=50
         Rows per labeled, unlabeled and generated batch (paper: 50).
-    epochs : int >= 0, default=100
-        Training epochs (paper: 100).
     iterations_per_epoch : int >= 1 or None, default=None
         Iterations per epoch; None = floor(n_rows / batch_size), at least 1 (the paper). Table 6
         (a small unlabeled pool, the epoch kept as long as the full fold's) sets it explicitly.
@@ -122,30 +114,18 @@ class GANClassifier(NetClassifierBase):
     unlabeled_pool : {'all'}, default='all'
         Deprecated, kept so existing configs instantiate: every training row is unlabeled
         data (the paper). Table 6 is expressed through ``iterations_per_epoch``.
-    random_state : int, RandomState instance or None, default=None
-        Seeds weight init and training noise; the same value and data give the same model on CPU.
-    device : {'auto', 'cpu', 'cuda', 'cuda:N'}, default='auto'
-        Where to train; 'auto' is CUDA when present.
     precision : {'float32', 'bfloat16'}, default='float32'
         'bfloat16' runs the matmuls from bf16 copies of float32 master weights; losses,
         batch-norm statistics and Adam stay float32.
-    verbose : int or bool, default=False
-        Print one line per epoch.
+    {shared_parameters}
 
     Attributes
     ----------
-    classes_ : ndarray of shape (n_classes,)
-        Sorted labels seen in ``fit`` (-1 excluded).
-    n_features_in_ : int
-        Number of features seen in ``fit``.
+    {shared_attributes}
     discriminator_ : mrbench.nets.Discriminator
         The trained classifier network (one model on the model axis).
     generator_ : mrbench.nets.Generator
         The trained generator.
-    device_ : torch.device
-        Where the networks live.
-    n_iter_ : int
-        Epochs run.
     iterations_per_epoch_ : int
         Iterations in each epoch.
     history_ : list of dict
@@ -153,6 +133,11 @@ class GANClassifier(NetClassifierBase):
         ``g_loss`` (epoch means), ``train_accuracy`` (labeled batches with training noise, as
         the original logged it), ``seconds``, and ``test_accuracy`` (noise-free) with
         ``fit(..., eval_set=(X, y))``.
+
+    Notes
+    -----
+    The paper trains both networks with Adam (learning rate 6e-4, beta1 0.5, beta2 0.999,
+    epsilon 1e-8) for 100 epochs, with input noise 0.3 and hidden noise 0.5: the defaults.
 
     See Also
     --------
@@ -166,7 +151,7 @@ class GANClassifier(NetClassifierBase):
     >>> rng = np.random.RandomState(0)
     >>> y = np.arange(60) % 3
     >>> X = (rng.randn(60, 4) + 3 * y[:, None]).astype(np.float32)
-    >>> y_semi = np.where(np.arange(60) < 12, y, -1)  # 12 labeled rows, 48 unlabeled
+    >>> y_semi = np.where(rng.rand(60) < 0.2, y, -1)  # about 12 labeled rows, the rest unlabeled
     >>> gan = GANClassifier(disc_hidden=(8, 8), gen_hidden=(8,), noise_dim=4, batch_size=10,
     ...                     epochs=1, random_state=0, device="cpu").fit(X, y_semi)
     >>> gan.classes_
@@ -188,52 +173,13 @@ class GANClassifier(NetClassifierBase):
         "unlabeled_pool": [StrOptions({"all"})],
     }
 
-    def __init__(
-        self,
-        *,
-        noise_dim: int = 100,
-        gen_hidden: Sequence[int] = (500, 500),
-        gen_bn_eps: float = 2e-5,
-        gen_bn_momentum: float = 0.9,
-        disc_hidden: Sequence[int] = (1000, 500, 250, 250, 250),
-        input_noise_std: float = 0.3,
-        hidden_noise_std: float = 0.5,
-        learning_rate: float = 6e-4,
-        beta1: float = 0.5,
-        beta2: float = 0.999,
-        adam_epsilon: float = 1e-8,
-        batch_size: int = 50,
-        epochs: int = 100,
-        iterations_per_epoch: int | None = None,
-        unlabeled_weight: float = 1.0,
-        feature_layer: int = -1,
-        unlabeled_pool: str = "all",
-        random_state=None,
-        device: str = "auto",
-        precision: str = "float32",
-        verbose: bool = False,
-    ):
-        self.noise_dim = noise_dim
-        self.gen_hidden = gen_hidden
-        self.gen_bn_eps = gen_bn_eps
-        self.gen_bn_momentum = gen_bn_momentum
-        self.disc_hidden = disc_hidden
-        self.input_noise_std = input_noise_std
-        self.hidden_noise_std = hidden_noise_std
-        self.learning_rate = learning_rate
-        self.beta1 = beta1
-        self.beta2 = beta2
-        self.adam_epsilon = adam_epsilon
-        self.batch_size = batch_size
-        self.epochs = epochs
-        self.iterations_per_epoch = iterations_per_epoch
-        self.unlabeled_weight = unlabeled_weight
-        self.feature_layer = feature_layer
-        self.unlabeled_pool = unlabeled_pool
-        self.random_state = random_state
-        self.device = device
-        self.precision = precision
-        self.verbose = verbose
+    def __init__(self, *, noise_dim=100, gen_hidden=(500, 500), gen_bn_eps=2e-5,
+                 gen_bn_momentum=0.9, disc_hidden=(1000, 500, 250, 250, 250), batch_size=50,
+                 iterations_per_epoch=None, unlabeled_weight=1.0, feature_layer=-1,
+                 unlabeled_pool="all", precision="float32", input_noise_std=0.3,
+                 hidden_noise_std=0.5, learning_rate=6e-4, beta1=0.5, beta2=0.999,
+                 adam_epsilon=1e-8, epochs=100, random_state=None, device="auto", verbose=False):
+        self._store_init_arguments(locals())
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

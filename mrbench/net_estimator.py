@@ -8,6 +8,7 @@ including the training loop, is written once.
 
 from __future__ import annotations
 
+import inspect
 import re
 from dataclasses import dataclass, fields
 from numbers import Integral, Real
@@ -31,6 +32,7 @@ __all__ = [
     "LayerWidths",
     "DeviceName",
     "SHARED_CONSTRAINTS",
+    "with_shared_docs",
     "UNLABELED",
     "label_codes",
 ]
@@ -94,6 +96,51 @@ SHARED_CONSTRAINTS: dict = {
 """Constraints of the parameters both networks have (Adam, noise, schedule, placement)."""
 
 
+SHARED_PARAMETER_DOCS: dict[str, tuple[str, str]] = {
+    "input_noise_std": ("float >= 0", "Std of the Gaussian noise added to the input while training."),
+    "hidden_noise_std": ("float >= 0", "Std of the noise after every hidden layer but the last, "
+                                       "while training."),
+    "learning_rate": ("float > 0", "Adam's step size."),
+    "beta1": ("float in [0, 1)", "Adam's first-moment decay."),
+    "beta2": ("float in [0, 1)", "Adam's second-moment decay."),
+    "adam_epsilon": ("float >= 0", "Adam's epsilon."),
+    "epochs": ("int >= 0", "Training epochs."),
+    "random_state": ("int, RandomState instance or None",
+                     "Seeds weight init and training noise; the same value and data give the "
+                     "same model on CPU."),
+    "device": ("{'auto', 'cpu', 'cuda', 'cuda:N'}", "Where to train; 'auto' is CUDA when present."),
+    "verbose": ("int or bool", "Print one line per epoch."),
+}
+"""numpydoc entries of the parameters both networks document alike (defaults: each signature's)."""
+
+SHARED_ATTRIBUTE_DOCS: dict[str, tuple[str, str]] = {
+    "classes_": ("ndarray of shape (n_classes,)", "Sorted labels seen in ``fit`` (-1 excluded)."),
+    "n_features_in_": ("int", "Number of features seen in ``fit``."),
+    "device_": ("torch.device", "Where the networks live."),
+    "n_iter_": ("int", "Epochs run."),
+}
+
+
+def _numpydoc_entries(entries: dict, defaults: dict | None = None) -> str:
+    lines = []
+    for name, (kind, text) in entries.items():
+        default = "" if defaults is None else f", default={defaults[name]!r}"
+        lines += [f"    {name} : {kind}{default}", f"        {text}"]
+    return "\n".join(lines) + "\n"
+
+
+def with_shared_docs(cls):
+    """Class decorator: fill the docstring's ``{shared_parameters}`` and ``{shared_attributes}``
+    lines from the tables above, defaults read from ``cls.__init__``, so the text both networks
+    share is written once."""
+    defaults = {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()}
+    cls.__doc__ = (cls.__doc__
+                   .replace("    {shared_parameters}\n",
+                            _numpydoc_entries(SHARED_PARAMETER_DOCS, defaults))
+                   .replace("    {shared_attributes}\n", _numpydoc_entries(SHARED_ATTRIBUTE_DOCS)))
+    return cls
+
+
 @dataclass(slots=True)
 class SemiSupervisedClassifierTags(ClassifierTags):
     """scikit-learn's classifier tags plus ``semi_supervised``: whether ``fit`` learns from
@@ -130,6 +177,12 @@ class NetClassifierBase(ClassifierMixin, BaseEstimator):
 
     _parameter_constraints: dict = SHARED_CONSTRAINTS
     _predict_chunk = 4096
+
+    def _store_init_arguments(self, arguments: dict) -> None:
+        """Keep every ``__init__`` argument unchanged under its own name, scikit-learn's rule
+        (validation happens in ``fit``); called as ``self._store_init_arguments(locals())``."""
+        for name in self._get_param_names():
+            setattr(self, name, arguments[name])
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
