@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from numbers import Integral, Real
 
@@ -45,7 +46,8 @@ UNLABELED = -1
 
 
 class LayerWidths(Options):
-    """Constraint: a list or tuple of at least ``min_layers`` positive ints (layer widths).
+    """Constraint: a sequence (list, tuple, Hydra's ListConfig, 1-d array) of at least
+    ``min_layers`` positive ints, the layer widths.
 
     scikit-learn has no constraint for a sequence of sizes; an ``Options`` subclass is one its
     validator accepts as it is (``generate_invalid_param_val`` has no value for it, so
@@ -57,12 +59,14 @@ class LayerWidths(Options):
         self.min_layers = min_layers
 
     def is_satisfied_by(self, val) -> bool:
-        return (isinstance(val, (list, tuple)) and len(val) >= self.min_layers
-                and all(isinstance(w, Integral) and not isinstance(w, bool) and w >= 1
-                        for w in val))
+        ordered = isinstance(val, Sequence) or (isinstance(val, np.ndarray) and val.ndim == 1)
+        if not ordered or isinstance(val, str | bytes):
+            return False
+        return len(val) >= self.min_layers and all(
+            isinstance(w, Integral) and not isinstance(w, bool) and w >= 1 for w in val)
 
     def __str__(self) -> str:
-        return f"a list or tuple of at least {self.min_layers} positive ints"
+        return f"a sequence of at least {self.min_layers} positive ints"
 
 
 class DeviceName(StrOptions):

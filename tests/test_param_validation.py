@@ -84,3 +84,13 @@ def test_feature_layer_must_name_a_layer():
     with pytest.raises(ValueError, match="feature_layer=2 names no layer"):
         GANClassifier(epochs=1, device="cpu", disc_hidden=(8, 4), gen_hidden=(8,), noise_dim=4,
                       feature_layer=2).fit(X, y)
+
+
+def test_widths_from_a_hydra_config_are_accepted():
+    """Hydra hands list parameters over as ListConfig (profiles' set_params too)."""
+    from omegaconf import OmegaConf
+
+    X, y = _data()
+    widths = OmegaConf.create({"w": [8, 4]}).w
+    GANClassifier(epochs=1, device="cpu", disc_hidden=widths, gen_hidden=widths, noise_dim=4).fit(X, y)
+    MLPClassifier(epochs=1, device="cpu", hidden=widths).fit(X, y)
