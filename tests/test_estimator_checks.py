@@ -1,6 +1,7 @@
 """scikit-learn's own estimator checks on the GAN and the MLP (small networks for speed)."""
 
-from sklearn.utils.estimator_checks import parametrize_with_checks
+import pytest
+from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 from baselines.mlp import MLPClassifier
 from mrbench.gan import GANClassifier
@@ -26,3 +27,9 @@ def expected_failed_checks(estimator):
 @parametrize_with_checks([SMALL_GAN, SMALL_MLP], expected_failed_checks=expected_failed_checks)
 def test_sklearn_estimator_checks(estimator, check):
     check(estimator)
+
+
+@pytest.mark.parametrize("estimator", [SMALL_GAN, SMALL_MLP], ids=lambda e: type(e).__name__)
+def test_sklearn_param_validation_check(estimator):
+    """scikit-learn's own check that every constraint is enforced (not in the generated set)."""
+    check_param_validation(type(estimator).__name__, estimator)
