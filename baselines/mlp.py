@@ -14,12 +14,8 @@ import torch
 import torch.nn.functional as F
 from sklearn.utils._param_validation import StrOptions
 
-from mrbench.net_estimator import (
-    SHARED_CONSTRAINTS,
-    LayerWidths,
-    NetClassifierBase,
-    with_shared_docs,
-)
+from mrbench.net_estimator import NetClassifierBase
+from mrbench.net_params import SHARED_CONSTRAINTS, LayerWidths, with_shared_docs
 from mrbench.nets import Discriminator, autocast
 from mrbench.training import StackedRows, TrainingStep, adam, epoch_positions
 

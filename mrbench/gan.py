@@ -17,12 +17,8 @@ import torch
 import torch.nn.functional as F
 from sklearn.utils._param_validation import Interval, StrOptions
 
-from mrbench.net_estimator import (
-    SHARED_CONSTRAINTS,
-    LayerWidths,
-    NetClassifierBase,
-    with_shared_docs,
-)
+from mrbench.net_estimator import NetClassifierBase
+from mrbench.net_params import SHARED_CONSTRAINTS, LayerWidths, with_shared_docs
 from mrbench.nets import Discriminator, Generator, TrainingPrecision, frozen
 from mrbench.training import StackedRows, TrainingDivergedError, TrainingStep, adam, epoch_positions
 
