@@ -130,15 +130,15 @@ class GANClassifier(NetClassifierBase):
         the original logged it), ``seconds``, and ``test_accuracy`` (noise-free) with
         ``fit(..., eval_set=(X, y))``.
 
-    Notes
-    -----
-    The paper trains both networks with Adam (learning rate 6e-4, beta1 0.5, beta2 0.999,
-    epsilon 1e-8) for 100 epochs, with input noise 0.3 and hidden noise 0.5: the defaults.
-
     See Also
     --------
     baselines.mlp.MLPClassifier : the same discriminator trained on the labeled rows alone.
     mrbench.fold_batching.fit_fold_pipelines : every fold of a grid point as one stacked model.
+
+    Notes
+    -----
+    The paper trains both networks with Adam (learning rate 6e-4, beta1 0.5, beta2 0.999,
+    epsilon 1e-8) for 100 epochs, with input noise 0.3 and hidden noise 0.5: the defaults.
 
     Examples
     --------

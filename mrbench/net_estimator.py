@@ -14,8 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import torch
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context, clone
-from sklearn.utils import check_array, check_random_state
-from sklearn.utils._tags import ClassifierTags
+from sklearn.utils import ClassifierTags, check_array, check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import FLOAT_DTYPES, check_is_fitted, validate_data
 from torch import nn

@@ -114,28 +114,36 @@ def _overlapping_blobs(n=450, d=6, k=3, separation=6.0, seed=0):
     return (centers[y] + rng.randn(n, d)) * 3 + 10, y
 
 
-def test_batched_and_one_at_a_time_folds_agree_where_accuracy_is_far_from_perfect():
-    """Per-fold test accuracies of the batched route and of plain per-fold pipelines, on a
-    problem both classify at ~75 %, come from the same distribution (issue 13, item 7).
-
-    Measured at 30 seeds x 3 folds each: batched 0.762 (sd 0.08), one at a time 0.768 (sd
-    0.09), Kolmogorov-Smirnov p = 0.64 (torch.randn noise: 0.762 vs 0.771, p = 0.52)."""
+def agreement_accuracies(seeds, *, kw=None):
+    """Test accuracies ``[seed, fold]`` of the batched route and of plain per-fold pipelines
+    on three folds of ``_overlapping_blobs`` (also run at more seeds by
+    ``benchmarks/fold_batching_agreement.py``)."""
     X, y = _overlapping_blobs()
     rng = np.random.RandomState(1)
     test = np.arange(300, 450)
     folds = [np.sort(rng.permutation(300)[:150]) for _ in range(3)]
     labels = [_semi(y, rows, per_class=10) for rows in folds]
-    kw = dict(disc_hidden=(32, 16), gen_hidden=(16, 16), noise_dim=8, batch_size=15, epochs=10,
-              device="cpu")
+    kw = kw or dict(disc_hidden=(32, 16), gen_hidden=(16, 16), noise_dim=8, batch_size=15,
+                    epochs=10, device="cpu")
     batched, alone = [], []
-    for seed in range(6):
+    for seed in seeds:
         pipe = _pipe(GANClassifier(random_state=seed, **kw))
         batched.append([p.score(X[test], y[test])
                         for p in fit_fold_pipelines(pipe, X, folds, labels)])
         alone.append([clone(pipe).set_params(model__random_state=100 + 10 * seed + f)
                       .fit(X[rows], lab).score(X[test], y[test])
                       for f, (rows, lab) in enumerate(zip(folds, labels))])
-    batched, alone = np.array(batched), np.array(alone)  # [seed, fold]
+    return np.array(batched), np.array(alone)
+
+
+def test_batched_and_one_at_a_time_folds_agree_where_accuracy_is_far_from_perfect():
+    """Per-fold test accuracies of the batched route and of plain per-fold pipelines, on a
+    problem both classify at ~75 %, come from the same distribution (issue 13, item 7).
+
+    Measured at 30 seeds x 3 folds each (benchmarks/fold_batching_agreement.py): batched 0.762
+    (sd 0.08), one at a time 0.768 (sd 0.09), Kolmogorov-Smirnov p = 0.64; with torch.randn
+    noise 0.762 vs 0.771, p = 0.52."""
+    batched, alone = agreement_accuracies(range(6))
     for acc in (batched, alone):
         assert 0.70 <= acc.mean() <= 0.85, acc  # far from 100 %: differences can show
     assert abs(batched.mean() - alone.mean()) < 0.06, (batched, alone)
