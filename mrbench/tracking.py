@@ -175,7 +175,7 @@ class StoreCallback(Callback):
         print(f"mrbench: sweep done: {counts['ran']} ran, {counts['skipped']} already finished, "
               f"{counts['busy']} running elsewhere, {counts['FAILED']} failed", file=sys.stderr, flush=True)
         for o in failed:
-            print(f"mrbench: FAILED {o.get('name')} [key {o.get('key')}]: {o.get('reason')}", file=sys.stderr,
+            print(f"mrbench: FAILED {o.get('name')} [key {o.get('key') or '-'}]: {o.get('reason')}", file=sys.stderr,
                   flush=True)
         if failed:
             raise SystemExit(1)

@@ -32,10 +32,11 @@ def test_baseline_from_an_outside_config_folder_runs_with_no_code_change(tmp_pat
 
 def test_random_forest_config_is_supervised_and_gets_labeled_rows_only(store, make_cfg):
     cfg = make_cfg("model=random_forest", "labeled_pct=50")
-    est = runner.build_estimator(cfg.model, 0, dict(cfg.profile.estimator_params), "cpu")
+    est = runner.build_estimator(runner.prepare(cfg, "random_forest").model)
     assert est.n_estimators == 10 and est.random_state == 0  # profile budget and seed applied
     from mrbench.protocols import make_folds
-    from mrbench.runner import fit_rows, load_features
+    from mrbench.evaluation import fit_rows
+    from mrbench.runner import load_features
 
     windows, _ = load_features(cfg)
     fold = make_folds(windows.y, windows.groups, "kfold6", 50, 0)[0]

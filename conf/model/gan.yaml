@@ -1,5 +1,6 @@
 # The method under test, with the paper's values (PROTOCOL.md); every one can be overridden,
-# e.g. `model.precision=bfloat16` or `model.epochs=10`.
+# e.g. `model.precision=bfloat16` or `model.epochs=10`. The run sets `random_state` (from `seed`)
+# and `device` itself.
 _target_: mrbench.gan.GANClassifier
 noise_dim: 100
 gen_hidden: [500, 500]
@@ -16,7 +17,4 @@ epochs: 100
 iterations_per_epoch: null
 unlabeled_weight: 1.0
 feature_layer: -1
-
-device: ${device}
 precision: float32
-random_state: ${seed}

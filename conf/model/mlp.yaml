@@ -8,6 +8,4 @@ loss: mse
 learning_rate: 1.0e-3
 batch_size: 20
 epochs: 100
-device: ${device}
 precision: float32
-random_state: ${seed}
