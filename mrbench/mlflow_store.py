@@ -171,6 +171,17 @@ class MlflowStore:
     def finished_keys(self, keys: list[str]) -> set[str]:
         return set(self.finished_runs(keys))
 
+    def seconds_per_fold(self, tags: dict[str, str]) -> tuple[float, int] | None:
+        """(mean seconds per fold, runs it is from) over finished runs with these tag values,
+        for a first estimate of a grid point's time; None when there are none yet."""
+        where = " and ".join(f"tags.`{k}` = '{v}'" for k, v in tags.items())
+        runs = tracking.client().search_runs(
+            [self.experiment_id], filter_string=f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and "
+            f"attributes.status = 'FINISHED' and {where}", run_view_type=ViewType.ACTIVE_ONLY, max_results=20)
+        per_fold = [r.data.metrics["fit_time_mean"] + r.data.metrics.get("predict_time_mean", 0.0) for r in runs
+                    if "fit_time_mean" in r.data.metrics]
+        return (sum(per_fold) / len(per_fold), len(per_fold)) if per_fold else None
+
     # -- the claim ---------------------------------------------------------------------
     def claim(self, key, name, tags, params, force=False):
         c = tracking.client()

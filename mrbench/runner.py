@@ -197,6 +197,40 @@ def _skipped(found, cfg, store, key: str) -> RunResult:
     return RunResult(found.run_id, found.name, found.accuracies, skipped=True, key=key)
 
 
+def _say(stream, text: str) -> None:
+    import sys
+
+    print(f"{_grid_prefix()}{text}", file=stream or sys.stderr, flush=True)
+
+
+def _grid_prefix() -> str:
+    import os
+
+    num, total = os.environ.get("MRBENCH_GRID_NUM"), os.environ.get(tracking.GRID_TOTAL_ENV)
+    return f"[grid {int(num) + 1}/{total}] " if num is not None and total else ""
+
+
+def _data_words(cfg: DictConfig) -> str:
+    if cfg.data.source == "simulated":
+        return f"{6 * cfg.data.objects_per_material} objects x {cfg.data.touches_per_object} touches, seed {cfg.data.seed}"
+    return f"files in {cfg.data.root}"
+
+
+def _plan(cfg: DictConfig, model_name: str, n_folds: int, store) -> str:
+    """What is about to run, and how long it should take (from earlier runs in the store)."""
+    what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name}, "
+            f"{cfg.protocol.name}")
+    try:
+        seen = store.seconds_per_fold({"model": model_name, "modality": cfg.modality.name,
+                                       "protocol": cfg.protocol.name, "profile": cfg.profile.name})
+    except Exception:  # an estimate is a nicety; never a reason to stop
+        seen = None
+    if not seen:
+        return f"{what}; no estimate yet (no finished run of this model, modality and profile in the store)"
+    per_fold, n = seen
+    return f"{what}; estimated {per_fold * n_folds / 60:.1f} min (from {n} finished run(s) in the store)"
+
+
 def open_store(cfg: DictConfig):
     """The results store this grid point records in (checked: a broken store stops here)."""
     from mrbench.mlflow_store import MlflowStore
@@ -224,7 +258,12 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
         if found is not None:
             return _skipped(found, cfg, store, key)
 
+    _say(progress_stream, f"loading data: {cfg.data.source} ({_data_words(cfg)}), windows {cfg.ft_seconds:g} s "
+                          f"force/temperature, {cfg.mic_seconds:g} s microphone, features {cfg.modality.name} ...")
+    t_load = time.perf_counter()
     windows, X = load_features(cfg)
+    _say(progress_stream, f"loaded {len(windows.y)} touches x {X.shape[1]} features in "
+                          f"{time.perf_counter() - t_load:.1f} s")
     y, groups = np.asarray(windows.y), np.asarray(windows.groups)
     key = run_key(cfg, model_name, windows.fingerprint)
     folds = folds_of(cfg, y, groups)
@@ -239,6 +278,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
     make_estimator = functools.partial(build_estimator, OmegaConf.to_container(cfg.model, resolve=True))
     batch = batching_applies(probe, cfg.batch_folds, cfg.device, folds)
     jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(folds))
+    _say(progress_stream, _plan(cfg, model_name, len(folds), store))
     progress = Progress(name, len(folds), stream=progress_stream)
     progress.start()
     records = []
