@@ -147,10 +147,11 @@ class MlflowStore:
         return self.stale_hours * 3600
 
     def lookup(self, key: str) -> Finished | Busy | None:
-        for r in tracking.find_runs(self.experiment_id, key):
+        runs = tracking.find_runs(self.experiment_id, key)
+        for r in runs:
             if r.info.status == "FINISHED":
                 return self._finished(r)
-        for r in tracking.find_runs(self.experiment_id, key):
+        for r in runs:
             if r.info.status == "RUNNING":
                 if tracking.is_orphaned(r, self.stale_seconds()):
                     tracking.mark_killed(r, "its process died before it finished (killed); rerun")
@@ -204,8 +205,7 @@ class MlflowStore:
                         raise
                     continue
             if holder == mine:
-                c.set_tag(mine, CLAIMED_TAG, slot)
-                tracking.log_params(mine, params)
+                tracking.log_params(mine, params, tags={CLAIMED_TAG: slot})
                 return Claim(mine, key, name)
             outcome = self._judge(holder, force)
             if outcome is None:
@@ -240,12 +240,12 @@ class MlflowStore:
         child = tracking.start_run(self.experiment_id, f"{claim.name} fold {fold['fold_number']}", {
             tracking.RUN_KIND_TAG: "fold", "fold": str(fold["fold"]), "test_group": fold.get("test_group", ""),
             "model": fold.get("model", "")}, parent_id=claim.run_id)
-        tracking.log_metrics(child, {k: fold[k] for k in ("accuracy", "fit_time", "predict_time", "n_train",
-                                                           "n_labeled", "n_test") if fold.get(k) is not None})
-        tracking.log_curves(child, history)
-        tracking.log_metrics(claim.run_id, {"fold_accuracy": fold["accuracy"]}, step=int(fold["fold"]))
+        values = {k: fold[k] for k in ("accuracy", "fit_time", "predict_time", "n_train", "n_labeled", "n_test")
+                  if fold.get(k) is not None}
+        tracking.log_metrics(child, values, curves=history)
         tracking.end_run(child)
-        tracking.heartbeat(claim.run_id)
+        tracking.log_metrics(claim.run_id, {"fold_accuracy": fold["accuracy"]}, step=int(fold["fold"]),
+                             tags={tracking.HEARTBEAT_TAG: str(int(time.time()))})
 
     def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
         tracking.log_metrics(claim.run_id, metrics)

@@ -86,12 +86,20 @@ def artifact_location(experiment_name: str) -> str | None:
 
 def init_store(experiment_name: str) -> str:
     """Create the store (if new) and the experiment (if new); return the experiment id."""
+    from mlflow.exceptions import MlflowException
+
     with _store_lock():
         c = client()
         exp = c.get_experiment_by_name(experiment_name)
         if exp is not None:
             return exp.experiment_id
-        return c.create_experiment(experiment_name, artifact_location=artifact_location(experiment_name))
+        try:
+            return c.create_experiment(experiment_name, artifact_location=artifact_location(experiment_name))
+        except MlflowException as exc:  # another process created it first (a server has no file lock)
+            exp = c.get_experiment_by_name(experiment_name)
+            if exp is None:
+                raise exc
+            return exp.experiment_id
 
 
 def experiment_id(experiment_name: str) -> str:
@@ -200,24 +208,19 @@ def _chunks(items: list, n: int) -> Iterable[list]:
         yield items[i : i + n]
 
 
-def log_params(run_id: str, params: dict[str, str]) -> None:
+def log_params(run_id: str, params: dict[str, str], tags: dict[str, str] | None = None) -> None:
+    """Params (and tags) in as few requests as MLflow allows (100 params per batch)."""
+    from mlflow.entities import RunTag
+
     c = client()
-    for chunk in _chunks([Param(k, v) for k, v in params.items()], 100):
-        c.log_batch(run_id, params=chunk)
+    chunks = list(_chunks([Param(k, v) for k, v in params.items()], 100)) or [[]]
+    for i, chunk in enumerate(chunks):
+        c.log_batch(run_id, params=chunk, tags=[RunTag(k, v) for k, v in (tags or {}).items()] if i == 0 else [])
 
 
-def log_metrics(run_id: str, metrics: dict[str, float], step: int = 0) -> None:
-    now = int(time.time() * 1000)
-    ms = [Metric(k, float(v), now, step) for k, v in metrics.items() if v is not None]
-    for chunk in _chunks(ms, 1000):
-        client().log_batch(run_id, metrics=chunk)
-
-
-def log_curves(run_id: str, history: list[dict]) -> None:
-    """Per-epoch curves (losses, accuracies) with step = epoch."""
-    now = int(time.time() * 1000)
+def _curve_metrics(history: list[dict], now: int) -> list[Metric]:
     ms = []
-    for epoch, row in enumerate(history):
+    for epoch, row in enumerate(history or []):
         for k, v in row.items():
             if k == "epoch" or v is None:
                 continue
@@ -225,8 +228,25 @@ def log_curves(run_id: str, history: list[dict]) -> None:
                 ms.append(Metric(f"curve.{k}", float(v), now, epoch))
             except (TypeError, ValueError):
                 continue
-    for chunk in _chunks(ms, 1000):
-        client().log_batch(run_id, metrics=chunk)
+    return ms
+
+
+def log_metrics(run_id: str, metrics: dict[str, float], step: int = 0, *, curves: list[dict] | None = None,
+                tags: dict[str, str] | None = None) -> None:
+    """Metrics, per-epoch curves (`curve.<name>`, step = epoch) and tags, batched."""
+    from mlflow.entities import RunTag
+
+    now = int(time.time() * 1000)
+    ms = [Metric(k, float(v), now, step) for k, v in metrics.items() if v is not None] + _curve_metrics(curves, now)
+    chunks = list(_chunks(ms, 1000)) or [[]]
+    for i, chunk in enumerate(chunks):
+        client().log_batch(run_id, metrics=chunk,
+                           tags=[RunTag(k, v) for k, v in (tags or {}).items()] if i == 0 else [])
+
+
+def log_curves(run_id: str, history: list[dict]) -> None:
+    """Per-epoch curves (losses, accuracies) with step = epoch."""
+    log_metrics(run_id, {}, curves=history)
 
 
 def start_run(exp_id: str, name: str, tags: dict[str, str], parent_id: str | None = None) -> str:

@@ -36,3 +36,22 @@ class ExplodingClassifier(ClassifierMixin, BaseEstimator):
 
     def predict(self, X):  # pragma: no cover - never fitted
         raise RuntimeError("not fitted")
+
+
+class SecondFoldFails(ClassifierMixin, BaseEstimator):
+    """Fits its first fold, then fails on the next one (a fold run already recorded)."""
+
+    FITS = [0]
+
+    def __init__(self, random_state=None):
+        self.random_state = random_state
+
+    def fit(self, X, y):
+        SecondFoldFails.FITS[0] += 1
+        if SecondFoldFails.FITS[0] % 2 == 0:
+            raise FloatingPointError("loss became nan in the second fold")
+        self.classes_ = np.unique(y)
+        return self
+
+    def predict(self, X):
+        return np.full(len(X), self.classes_[0])

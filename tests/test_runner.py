@@ -107,6 +107,23 @@ def test_failure_is_recorded_as_failed_with_the_reason(store, make_cfg):
     assert len(_parents(store)) == 2
 
 
+def test_fold_runs_of_a_failed_point_are_failed_too(store, make_cfg):
+    from omegaconf import OmegaConf
+
+    spy_models.SecondFoldFails.FITS[0] = 0
+    cfg = make_cfg("fold_jobs=1")
+    OmegaConf.set_struct(cfg, False)
+    cfg.model = OmegaConf.create({"_target_": "spy_models.SecondFoldFails"})
+    with pytest.raises(FloatingPointError) as info:
+        runner.run(cfg, model_name="second_fails")
+    c = MlflowClient(store)
+    parent = c.get_run(info.value.mrbench_result.run_id)
+    folds = c.search_runs([parent.info.experiment_id], f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
+                          run_view_type=ViewType.ALL)
+    assert parent.info.status == "FAILED" and len(folds) == 1
+    assert folds[0].info.status == "FAILED", "the finished first fold of a failed point still reads FINISHED"
+
+
 def test_bad_model_target_is_a_config_error_before_any_run(store, make_cfg):
     from omegaconf import OmegaConf
 

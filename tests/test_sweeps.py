@@ -109,7 +109,7 @@ def _wait_for(predicate, timeout):
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
     # Longer GAN training per point so the kill lands inside a run.
-    args = ("+experiment=table3", "profile.model_params.gan.epochs=40")
+    args = ("+experiment=table3", "profile.model_params.gan.epochs=120")
     log = open(tmp_path / "first.log", "w")
     proc = subprocess.Popen(_cmd(tmp_path, *args), cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
