@@ -10,7 +10,7 @@ DATA_ROOT ?=
 PYTEST_ARGS ?=
 BENCH_ARGS ?=
 
-.PHONY: install test tables report ui server bench clean browser jemalloc keras-env
+.PHONY: install test tables report ui server bench clean browser jemalloc original-env
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -51,15 +51,17 @@ jemalloc:
 report: $(STAMP)
 	$(PY) -m mrbench.report
 
-# make bench: the GAN step, reference vs optimised, against the matmul peak and (when
-# `make keras-env` was run) the original's structure in Keras 2.0.9 + Theano, same run.
+# make bench: the GAN step, reference vs optimised, against the matmul peak; with
+# ORIGINAL=/path/to/your/mr-gan clone (and `make original-env`) also one epoch of the authors'
+# own mr_gan, timed in the same run, and the per-model ratio.
+ORIGINAL ?= $(MRBENCH_ORIGINAL)
 bench: $(STAMP) jemalloc
-	$(PY) -m mrbench.bench $(BENCH_ARGS)
+	$(PY) -m benchmarks.bench $(if $(ORIGINAL),--original '$(ORIGINAL)') $(BENCH_ARGS)
 
-# Keras 2.0.9 + Theano 1.0.5 environment for the original-code comparison (pip + apt: g++, OpenBLAS).
-KERAS_ENV ?= $(CURDIR)/.venv-keras
-keras-env:
-	@test -x $(KERAS_ENV)/bin/python || KERAS_ENV=$(KERAS_ENV) bash benchmarks/keras_original/setup.sh
+# The authors' code needs Python 2.7 + Keras 2.0.9 + Theano 0.9.0 (.venv-original; pyenv's
+# 2.7.18 or PYTHON27=..., pip + Debian's g++/OpenBLAS). Their code itself is never bundled.
+original-env:
+	@bash mrbench/original/setup_env.sh
 
 # Browsing and sharing the MLflow store (mrbench/ui.py). Both print the runs-view URL.
 #   make ui     [PORT=5000] [STORE=sqlite:///...|postgresql://...] [ARTIFACTS=/path|s3://...]
