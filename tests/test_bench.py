@@ -1,12 +1,17 @@
-"""bench.py: the work count, the grid it projects, and that speed never changes the method."""
+"""benchmarks/: the work count, the grid it projects, and that speed never changes the method."""
 
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mrbench import bench
-from mrbench.gan import GANClassifier
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/ is not installed
+
+from benchmarks import bench, flops, original_timing, projection, workers  # noqa: E402
+from benchmarks.reference_loop import reference_fit  # noqa: E402
+from mrbench.gan import GANClassifier  # noqa: E402
 
 SMALL = dict(disc_hidden=(64, 32), gen_hidden=(32, 32), noise_dim=16)
 
@@ -29,21 +34,21 @@ def test_flops_are_counted_from_the_layer_shapes():
     g_fwd = 2 * (1 * 2 + 2 * 4)
     d_step = g_fwd + 3 * 2 * (4 * 3 + 3 * 2) * 2 + 3 * 2 * (3 * 2)  # fwd + wgrad + dgrad(not 1st)
     g_step = g_fwd + 2 * 2 * (4 * 3 + 3 * 2) + 2 * (4 * 3) + g_fwd + 2 * (2 * 4)
-    assert bench.flops_per_iteration(**shape) == d_step + g_step
-    assert bench.flops_per_iteration(**bench.PAPER) == pytest.approx(2.33665e9)
+    assert flops.flops_per_iteration(**shape) == d_step + g_step
+    assert flops.flops_per_iteration(**flops.PAPER) == pytest.approx(2.33665e9)
 
 
 def test_projection_counts_the_papers_grid_from_the_configs():
     counts = {}
     for profile in ("paper", "quick"):
-        jobs = bench.grid_trainings(profile)
+        jobs = projection.grid_trainings(profile)
         counts[profile] = {m: sum(j["folds"] for j in jobs if j["model"] == m)
                            for m in ("gan", "mlp", "svm")}
         epochs = {m: {j["epochs"] for j in jobs if j["model"] == m} for m in ("gan", "mlp")}
         assert epochs == ({"gan": {100}, "mlp": {100}} if profile == "paper" else {"gan": {1}, "mlp": {5}})
     assert counts["paper"] == {"gan": 1266, "mlp": 804, "svm": 804}
     assert counts["quick"] == {"gan": 242, "mlp": 88, "svm": 88}
-    widths = {j["n_features"] for j in bench.grid_trainings("paper")}
+    widths = {j["n_features"] for j in projection.grid_trainings("paper")}
     assert {400, 800, 1200, 2432, 3632, 128 * 94} <= widths  # 1 s of microphone: 12,032
 
 
@@ -52,7 +57,7 @@ def test_optimised_path_has_the_reference_loops_accuracy():
     acc = {"reference": [], "float32": [], "bfloat16": []}
     for seed in range(6):
         X, y_semi, X_test, y_test = _data(seed)
-        predict = bench.reference_fit(X, y_semi, epochs=8, batch=20, seed=seed, **SMALL)
+        predict = reference_fit(X, y_semi, epochs=8, batch=20, seed=seed, **SMALL)
         acc["reference"].append(np.mean(predict(X_test) == y_test))
         for precision in ("float32", "bfloat16"):
             gan = GANClassifier(epochs=8, batch_size=20, random_state=seed, device="cpu",
@@ -74,36 +79,53 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     for v in res["variants"].values():
         assert v["ms_per_iteration"] > 0 and v["s_per_epoch"] > 0
     assert res["variants"]["optimised_float32"]["matmul_peak_gflops"] > 0
-    assert "keras_original" not in res  # the original's timing is for paper-sized networks
+    assert "original" not in res  # the original's timing is for paper-sized networks
     assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
     assert "speed-up" in capsys.readouterr().out
 
 
 def test_a_worker_process_reports_its_seconds():
-    spec = {"task": "train", "variant": "reference", "shape": bench.TINY, "iterations": 2,
+    spec = {"task": "train", "variant": "reference", "shape": flops.TINY, "iterations": 2,
             "device": "cpu", "threads": 1}
-    r = bench.run_one(spec)
+    r = workers.run_one(spec)
     assert r["seconds"] > 0 and r["torch_threads"] == 1
 
 
-def test_keras_original_is_timed_by_its_own_interpreter_and_compared_per_model(tmp_path):
-    fake = tmp_path / "python"
-    fake.write_text("#!/usr/bin/env bash\n"
-                    "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && out=$2; shift; done\n"
-                    "echo '{\"ms_per_iteration_median\": 72.0, \"keras_version\": \"2.0.9\"}' > $out\n")
-    fake.chmod(0o755)
-    assert bench.keras_python(str(fake)) == str(fake)
-    info = bench.run_keras(str(fake), 5)
-    assert info["ms_per_iteration_median"] == 72.0
-    cmp = bench.compare_with_keras({"float32_1_process": 0.036, "bfloat16_2_processes": 0.012},
-                                   [0.080, 0.072], info, 120)
-    assert cmp["keras_original"]["source"] == "measured in this run"
-    assert cmp["keras_original"]["s_per_epoch"] == pytest.approx(8.64)
-    assert cmp["speedup_vs_keras_original"] == pytest.approx(
+def _standin_clone(tmp_path, seconds_per_epoch):
+    """A stand-in mr_gan whose epochs take a known time (plus a fixed 'graph build')."""
+    clone = tmp_path / "mr-gan"
+    clone.mkdir()
+    (clone / "mr_gan.py").write_text(
+        "import time\n"
+        "def mr_gan(X, y, percentlabeled=50, percentunlabeled=None, epochs=100, "
+        "trainTestSets=None, verbose=False):\n"
+        f"    time.sleep(0.2 + {seconds_per_epoch} * epochs)\n"
+        "    return 0.5\n")
+    return clone
+
+
+def test_the_original_is_timed_per_epoch_in_the_same_run_and_compared_per_model(tmp_path):
+    clone = _standin_clone(tmp_path, 0.3)
+    timed = original_timing.time_original_epoch(str(clone), sys.executable, extra_epochs=2,
+                                                n_features=20)
+    assert timed["s_per_epoch"] == pytest.approx(0.3, abs=0.1)  # the build cancels out
+    assert timed["ms_per_iteration"] == pytest.approx(1e3 * timed["s_per_epoch"] / 120)
+    assert [c["epochs"] for c in timed["calls"]] == [1, 3]
+    timed["ms_per_iteration"] = 72.0
+    cmp = original_timing.compare_with_original(
+        {"float32_1_process": 0.036, "bfloat16_2_processes": 0.012}, timed)
+    assert cmp["original"]["source"] == "measured in this run"
+    assert cmp["speedup_vs_original"] == pytest.approx(
         {"float32_1_process": 2.0, "bfloat16_2_processes": 6.0})
-    elsewhere = bench.compare_with_keras({"float32_1_process": 0.0425}, [], None, 120)
-    assert elsewhere["keras_original"]["source"].endswith("not in this run")
-    assert elsewhere["speedup_vs_keras_original"]["float32_1_process"] == pytest.approx([2.0, 97 / 42.5])
-    assert bench.keras_python("none") is None
-    with pytest.raises(SystemExit, match="make keras-env"):
-        bench.keras_python(str(tmp_path / "missing"))
+
+
+def test_without_the_original_no_ratio_is_printed():
+    cmp = original_timing.compare_with_original({"float32_1_process": 0.04}, None)
+    assert "speedup_vs_original" not in cmp
+    assert "not in this run" in cmp["original"]["source"]
+
+
+def test_bench_refuses_a_wrong_original_before_measuring(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--original", str(tmp_path / "nowhere"), "--iterations", "1"])
+    assert "no such folder" in capsys.readouterr().err

@@ -1,0 +1,58 @@
+"""The bench's printed report: one line per variant, speed-ups, peaks, projections."""
+from __future__ import annotations
+
+
+def _fmt_h(s):
+    return f"{s / 3600:.1f} h" if s >= 3600 else f"{s / 60:.1f} min"
+
+
+def report(res: dict) -> str:
+    m, v = res["machine"], res["variants"]
+    lines = [f"mrbench bench {m['date']}  {m['cpu']}, {m['cores']} cores, torch {m['torch']}, "
+             f"device {res['device']}, ISA {'+'.join(m['isa'])}, jemalloc "
+             f"{'yes' if m['jemalloc'] else 'no'}, load at start {m['loadavg_at_start']}",
+             f"work: {res['flops_per_iteration'] / 1e9:.3f} GFLOP per iteration "
+             f"({res['shape']['n_features']} features, batch {res['shape']['batch']}); "
+             f"{res['iterations_measured']} iterations measured x {res['repeats']} repeats "
+             f"(best), scaled to {res['iterations_per_epoch']} per epoch",
+             f"{'variant':22s} {'ms/iter':>8s} {'s/epoch':>8s} {'GFLOP/s':>8s}  of matmul peak"]
+    for name, d in v.items():
+        extra = ""
+        if "fraction_of_matmul_peak" in d:
+            extra = f"  {100 * d['fraction_of_matmul_peak']:.0f} % of {d['matmul_peak_gflops']:.0f}"
+        th = d["spec"]["threads"] or f"default({m['torch_default_threads']})"
+        lines.append(f"{name:22s} {d['ms_per_iteration']:8.2f} {d['s_per_epoch']:8.2f} "
+                     f"{d['achieved_gflops']:8.1f}{extra}   [threads {th}"
+                     f"{', jemalloc' if d['jemalloc'] else ''}]")
+    sp = res["speedup"]
+    lines.append(f"speed-up float32 optimised vs reference: {sp['optimised_float32_vs_reference']:.2f}x "
+                 f"(same threads: {sp['optimised_float32_vs_reference_same_threads']:.2f}x); "
+                 f"bfloat16 option vs reference: {sp['optimised_bfloat16_vs_reference']:.2f}x")
+    for dt in ("float32", "bfloat16"):
+        if f"throughput_{dt}" in res:
+            t = res[f"throughput_{dt}"]
+            lines.append(f"{dt} throughput: 2 processes x 1 thread "
+                         f"{t['two_processes_one_thread_ms_per_model_iter']:.2f} ms/iter per model; "
+                         f"1 process x 2 threads {t['one_process_two_threads_ms_per_iter']:.2f}")
+    if "original" in res:
+        o = res["original"]
+        if "speedup_vs_original" in res:
+            lines.append(f"the authors' mr_gan (Keras 2.0.9 + Theano, {o['threads']}): "
+                         f"{o['s_per_epoch']:.2f} s/epoch, {o['ms_per_iteration']:.1f} ms/iter "
+                         f"({o['source']}); per model, mrbench is faster by: "
+                         + ", ".join(f"{n.replace('_', ' ')} {x:.1f}x"
+                                     for n, x in res["speedup_vs_original"].items()))
+        else:
+            lo, hi = o["s_per_epoch"]
+            lines.append(f"the authors' mr_gan: {lo:g}-{hi:g} s/epoch ({o['source']}); no ratio: "
+                         "run `make bench ORIGINAL=/path/to/mr-gan` to time it in this run")
+    for key, pk in res["matmul_peak"].items():
+        lines.append(f"matmul peak of the step's shapes ({key}): float32 "
+                     f"{pk['float32']['step_matmul_gflops']:.0f} GFLOP/s, bfloat16 "
+                     f"{pk['bfloat16']['step_matmul_gflops']:.0f} GFLOP/s")
+    for prof, p in res.get("projections", {}).items():
+        parts = [f"{name.replace('_', ' ')} {_fmt_h(q['total_seconds'])}" for name, q in p.items()]
+        c = next(iter(p.values()))["trainings"]
+        lines.append(f"projection {prof} ({c['gan']} GAN, {c['mlp']} MLP, {c['svm']} SVM "
+                     f"trainings): " + "; ".join(parts))
+    return "\n".join(lines)
