@@ -129,3 +129,16 @@ def test_bench_refuses_a_wrong_original_before_measuring(tmp_path, capsys):
     with pytest.raises(SystemExit):
         bench.main(["--original", str(tmp_path / "nowhere"), "--iterations", "1"])
     assert "no such folder" in capsys.readouterr().err
+
+
+def test_parity_sizes_of_the_known_differences():
+    from benchmarks import parity
+
+    assert parity.adam_step_ratio(1) == pytest.approx((1.0, 0.9428), abs=1e-3)
+    assert parity.adam_step_ratio(120)[0] == pytest.approx(1.371, abs=1e-3)
+    assert parity.adam_step_ratio(12000) == pytest.approx((1.0, 1.0), abs=1e-3)
+    assert [parity.labeled_tail(p) for p in (1, 4, 8, 16, 100)] == [0, 0, 240, 240, 0]
+    assert parity.labeled_tail(100, 7100) == 1100
+    lo, hi = parity.interval([0.01, -0.01, 0.02, 0.0])
+    assert lo < 0.005 < hi
+    assert parity.interval([0.01, -0.01, 0.02, 0.0], ratio=0.2)[0] < lo
