@@ -40,8 +40,9 @@ from benchmarks.workers import JEMALLOC, ROOT
 
 def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, svm=True,
           original=None, original_python=None, original_extra_epochs=2,
-          log=print) -> dict:
+          original_threads=None, log=print) -> dict:
     """Measure every variant ``repeats`` times, interleaved; return all numbers (see module doc)."""
+    machine = machine_info()  # the load at the start, before the bench adds its own
     shape = dict(TINY if tiny else PAPER)
     full_epoch = shape["n_rows"] // shape["batch"]
     cuda = device.startswith("cuda")
@@ -92,7 +93,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
                                  "threads": 2, "seconds_per_shape": 0.25})
     flops = flops_per_iteration(**shape)
     best = {k: min(v) for k, v in samples.items()}
-    res = {"machine": machine_info(), "device": device, "shape": shape,
+    res = {"machine": machine, "device": device, "shape": shape,
            "iterations_measured": iterations, "iterations_per_epoch": full_epoch,
            "repeats": repeats, "flops_per_iteration": flops,
            "variants": {}}
@@ -131,9 +132,10 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
         timed = None
         if original:
             log("  the authors' mr_gan: one graph build + 1 epoch, then 1 + "
-                f"{original_extra_epochs} epochs (all cores)")
+                f"{original_extra_epochs} epochs ("
+                + (f"{original_threads} threads)" if original_threads else "all cores)"))
             timed = time_original_epoch(original, original_python, original_extra_epochs,
-                                        shape["n_features"])
+                                        shape["n_features"], threads=original_threads)
             log(f"  the authors' mr_gan: {timed['s_per_epoch']:.2f} s/epoch")
         res.update(compare_with_original(per_model, timed))
     if not tiny:
@@ -179,6 +181,8 @@ def main(argv=None) -> int:
                     help="its Python 2.7 (default $MRBENCH_ORIGINAL_PYTHON or .venv-original)")
     ap.add_argument("--original-epochs", type=int, default=2,
                     help="extra epochs of the difference measurement (see original_timing)")
+    ap.add_argument("--original-threads", type=int, default=None,
+                    help="OpenBLAS threads for the original (default: all cores, as they ran it)")
     ap.add_argument("--output", default=str(ROOT / "reports" / "bench.json"))
     args = ap.parse_args(argv)
     if args.original and not args.tiny:
@@ -200,6 +204,7 @@ def main(argv=None) -> int:
                     svm=not args.no_svm, original=args.original,
                     original_python=args.original_python,
                     original_extra_epochs=args.original_epochs,
+                    original_threads=args.original_threads,
                     log=lambda s: print(s, flush=True))
     finally:
         workers.IN_PROCESS = False

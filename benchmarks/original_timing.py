@@ -13,10 +13,10 @@ import numpy as np
 # Shown when the bench runs without --original: a figure measured elsewhere, labelled so; never
 # turned into a ratio against this run's numbers.
 ELSEWHERE = {
-    "s_per_epoch": (9.0, 11.0),
+    "s_per_epoch": (7.7, 21.3),
     "source": "measured elsewhere, not in this run: the authors' mr_gan, Keras 2.0.9 + "
-              "Theano 0.9.0, 2 OpenBLAS threads, 1,200 features, on this project's shared "
-              "2-core Intel Xeon VM (2026-12-15)",
+              "Theano 0.9.0, 2 OpenBLAS threads, 1,200 features, this project's shared 2-core "
+              "Intel Xeon VM (AMX), 2026-12-15 19:45 UTC (load 1.5) and 19:59 UTC (load 5-9)",
 }
 
 
@@ -45,7 +45,7 @@ def time_original_epoch(original: str, python: str | None = None, extra_epochs: 
     iters = len(X_train) // 50
     return {"s_per_epoch": s_epoch, "ms_per_iteration": 1e3 * s_epoch / iters,
             "iterations_per_epoch": iters, "calls": out["runs"], "python": out.get("python"),
-            "threads": threads or "all cores", "clone": str(clone),
+            "threads": f"{threads} OpenBLAS threads" if threads else "all cores", "clone": str(clone),
             "source": "measured in this run"}
 
 

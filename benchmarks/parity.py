@@ -86,12 +86,18 @@ def labeled_tail(labeled_pct: float, n_train: int = 6000) -> int:
 
 
 def run(original, model="svm", modality="force_temperature", labeled_pct=4.0, seeds=(0,),
-        epochs=10, cache_dir=".cache/mrbench", log=print) -> dict:
+        epochs=10, cache_dir=".cache/mrbench", threads=1, log=print) -> dict:
+    """Per-fold accuracies of both sides and the paired summary. ``threads`` pins torch and
+    OpenBLAS for both (accuracy does not depend on it; a shared machine runs faster so)."""
+    import torch
+
     from mrbench.original.models import OriginalGAN, OriginalSVM
     from mrbench.protocols import make_folds
 
-    theirs = OriginalSVM(original=original) if model == "svm" else \
-        OriginalGAN(original=original, epochs=epochs)
+    if threads:
+        torch.set_num_threads(int(threads))
+    theirs = OriginalSVM(original=original, threads=threads) if model == "svm" else \
+        OriginalGAN(original=original, epochs=epochs, threads=threads)
     theirs.check_ready()
     X, y, groups = load_data(modality, cache_dir)
     rows = []
@@ -133,6 +139,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--epochs", type=int, default=10, help="GAN epochs, both sides")
     ap.add_argument("--cache-dir", default=".cache/mrbench")
+    ap.add_argument("--threads", type=int, default=1, help="torch and OpenBLAS threads, both sides")
     ap.add_argument("--output", default=None, help="JSON (default reports/parity_<model>.json)")
     ap.add_argument("--known", action="store_true",
                     help="print the sizes of differences (a) and (c) and exit (runs nothing)")
@@ -148,7 +155,7 @@ def main(argv=None) -> int:
         return 0
     t0 = time.time()
     res = run(a.original, a.model, a.modality, a.labeled_pct, a.seeds, a.epochs, a.cache_dir,
-              log=lambda s: print(s, flush=True))
+              a.threads, log=lambda s: print(s, flush=True))
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
                 .splitlines() if ln.startswith("model name")), platform.processor())
     res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": cpu,
