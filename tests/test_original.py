@@ -94,6 +94,8 @@ def test_a_fold_reaches_their_function_raw_and_whole(tmp_path, cls, function):
     assert out["accuracy"] > 0.9  # well-separated centres: the stand-in's error came back
     assert out["fit_time"] >= 0 and out["wall_time"] >= out["fit_time"]
     assert out["labeled_per_class"] == 5
+    assert all(isinstance(v, (int, float)) for v in out.values())  # loggable as metrics
+    assert model.python_version_ == sys.version.split()[0]
     (call,) = _calls(clone)
     assert call["function"] == function and call["percentlabeled"] == 0.5
     assert call["shapes"] == [[180, 5], [60, 5], [180], [60]]
@@ -205,14 +207,15 @@ real = pytest.mark.skipif(not REAL, reason=f"set ${locate.ENV_ORIGINAL} to a clo
 @real
 def test_their_svm_runs_unmodified_on_a_fold():
     X_train, y_train, X_test, y_test = _fold(per_class=60, test_per_class=20, d=30)
-    out = OriginalSVM().evaluate_fold(X_train, y_train, X_test, y_test, labeled_pct=2, seed=0)
-    assert out["python"].startswith("2.7") and out["accuracy"] > 0.9
+    model = OriginalSVM()
+    out = model.evaluate_fold(X_train, y_train, X_test, y_test, labeled_pct=2, seed=0)
+    assert model.python_version_.startswith("2.7") and out["accuracy"] > 0.9
 
 
 @pytest.mark.original
 @real
 def test_their_gan_runs_one_epoch_on_a_fold():
     X_train, y_train, X_test, y_test = _fold(per_class=100, test_per_class=50, d=40)
-    out = OriginalGAN(epochs=1).evaluate_fold(X_train, y_train, X_test, y_test, labeled_pct=5,
-                                              seed=0)
-    assert out["python"].startswith("2.7") and 0.0 <= out["accuracy"] <= 1.0
+    model = OriginalGAN(epochs=1)
+    out = model.evaluate_fold(X_train, y_train, X_test, y_test, labeled_pct=5, seed=0)
+    assert model.python_version_.startswith("2.7") and 0.0 <= out["accuracy"] <= 1.0

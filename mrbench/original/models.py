@@ -50,9 +50,11 @@ class _OriginalFold(BaseEstimator):
                             y_test, self._kwargs(labeled_pct), seed=seed, timeout=self.timeout,
                             threads=self.threads)
         wall = time.perf_counter() - t0
+        self.python_version_ = out.get("python")  # which interpreter ran it (not a metric)
+        # Numbers only: the runner may log every entry as a metric.
         return {"accuracy": 1.0 - float(out["error"]), "error": float(out["error"]),
                 "fit_time": float(out["seconds"]), "wall_time": wall,
-                "labeled_per_class": need, "python": out.get("python")}
+                "labeled_per_class": need}
 
 
 class OriginalGAN(_OriginalFold):
