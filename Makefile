@@ -40,8 +40,9 @@ PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
 
 # The paper's six tables: sweeps (finished grid points are skipped), then the report.
 #   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed
+# ORIGINAL=/path/to/mr-gan adds the authors' own models beside each table's (same folds).
 tables: $(STAMP)
-	$(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(OVERRIDES)
+	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(ORIGINAL),--with-original) $(OVERRIDES)
 
 # glibc malloc page-faults on the GAN's large temporaries; jemalloc removes that (optional).
 jemalloc:

@@ -7,26 +7,8 @@ seconds at 1,200 features by its FLOPs.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 from benchmarks.flops import PAPER, flops_per_iteration, mlp_flops
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _sweep(path: Path) -> tuple[dict, dict]:
-    import yaml
-    doc = yaml.safe_load(path.read_text())
-    params = ((doc.get("hydra") or {}).get("sweeper") or {}).get("params") or {}
-    params = {k: [v.strip() for v in str(p).split(",")] for k, p in params.items()}
-    fixed = {}
-    for entry in doc.get("defaults", []):
-        if isinstance(entry, dict):
-            for key, val in entry.items():
-                fixed[key.split("/")[-1]] = val
-    fixed.update({k: v for k, v in doc.items() if k not in ("defaults", "hydra")})
-    return params, fixed
-
 
 def _n_features(modality: str, ft: float = 4.0, mic: float = 0.2) -> int:
     """Feature width: force 2 x 100 ft, temperature 100 ft, mel 128 x (1 + 48000 mic // 512)."""
@@ -39,45 +21,24 @@ def _n_features(modality: str, ft: float = 4.0, mic: float = 0.2) -> int:
 def grid_trainings(profile: str) -> list[dict]:
     """Every model training of the six tables under a profile: model, protocol, width, sizes.
 
-    Read from conf/experiment/*.yaml (sweeps, model and protocol) and conf/profile/<profile>.yaml
-    (folds evaluated, epochs, per-model budgets); dataset sizes are the paper's (7,200 touches, 72 objects).
+    The grid points come from `mrbench.grid` (the same enumeration `make tables` launches),
+    each with its composed config: model and its epochs after the profile's budget, protocol
+    and folds evaluated; sizes are the full data set's (7,200 touches, 72 objects).
     """
-    import yaml
+    from mrbench import grid
 
-    from mrbench.config import TABLE5_FT_SECONDS, TABLE5_MIC_SECONDS
-    prof = yaml.safe_load((ROOT / "conf/profile" / f"{profile}.yaml").read_text())["profile"]
-    max_folds = prof.get("max_folds") or {}
-    epochs_override = (prof.get("estimator_params") or {}).get("epochs")
-    per_model = prof.get("model_params") or {}
-    folds_of = {"kfold": ("kfold6", 6, 6000, 1200), "loo": ("loo", 72, 7100, 100)}
+    folds_of = {"kfold6": (6, 6000, 1200), "loo": (72, 7100, 100)}
     jobs = []
-    for path in sorted((ROOT / "conf/experiment").glob("table*.yaml")):
-        params, fixed = _sweep(path)
-        models = params.get("model", [fixed.get("model")])
-        name, n_folds, n_train, n_test = folds_of[fixed["protocol"]]
-        folds = min(n_folds, max_folds.get(name) or n_folds)
-        keys = [k for k in params if k != "model"]
-        combos = [{}]
-        for k in keys:
-            combos = [{**c, k: v} for c in combos for v in params[k]]
-        for model in models:
-            for c in combos:
-                modality = c.get("modality", fixed.get("modality"))
-                pct = float(c.get("labeled_pct", fixed.get("labeled_pct", 100)))
-                ft, mic = 4.0, 0.2
-                if "window_step" in c:
-                    step = int(c["window_step"])
-                    if modality == "contact_mic":
-                        mic = TABLE5_MIC_SECONDS[step]
-                    else:
-                        ft = TABLE5_FT_SECONDS[step]
-                model_cfg = yaml.safe_load((ROOT / "conf/model" / f"{model}.yaml").read_text())
-                epochs = ((per_model.get(model) or {}).get("epochs") or epochs_override
-                          or model_cfg.get("epochs") or 100)
-                jobs.append(dict(table=fixed.get("table"), model=model, folds=folds,
-                                 n_features=_n_features(modality, ft, mic), n_train=n_train,
-                                 n_test=n_test, n_labeled=min(n_train, 6 * int(10 * pct)),
-                                 epochs=int(epochs)))
+    for table in grid.TABLES:
+        for point in grid.table_points(table, profile):
+            cfg = point.cfg
+            n_folds, n_train, n_test = folds_of[cfg.protocol.name]
+            cap = cfg.protocol.max_folds or (cfg.profile.max_folds or {}).get(cfg.protocol.name)
+            pct = float(cfg.labeled_pct)
+            jobs.append(dict(table=table, model=point.model_name, folds=min(n_folds, cap or n_folds),
+                             n_features=_n_features(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds)),
+                             n_train=n_train, n_test=n_test, n_labeled=min(n_train, 6 * int(10 * pct)),
+                             epochs=int(cfg.model.get("epochs", 100) or 100)))
     return jobs
 
 

@@ -34,6 +34,20 @@ def _config_overrides(extra: list[str]) -> list[str]:
     return [o for o in extra if not o.lstrip("+").startswith("hydra")]
 
 
+def with_original(table: int, profile: str, extra: list[str]) -> list[str]:
+    """The table's model axis plus the authors' own counterpart of each of its models
+    (`original_gan` beside `gan`, ...), run on the same folds (their code from $MRBENCH_ORIGINAL).
+    Not table 6: its pools and the paper's epoch length are mrbench's `iterations_per_epoch`, which
+    the original's `mr_gan` (it picks its own pool with `percentunlabeled`) has no counterpart of."""
+    from mrbench import grid
+
+    if table == 6:
+        return []
+    models = list(dict.fromkeys(p.model_name for p in grid.table_points(table, profile, _config_overrides(extra))))
+    have = {p.stem for p in (grid.CONF_DIR / "model").glob("original_*.yaml")}
+    return [f"model={','.join(models + [f'original_{m}' for m in models if f'original_{m}' in have])}"]
+
+
 def pending_blocks(table: int, profile: str, extra: list[str], store) -> tuple[int, int, list[list[str]]]:
     """(points in the table, points already finished, override blocks launching the rest)."""
     from mrbench import grid
@@ -65,10 +79,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data-root", default=None, help="folder of the real MREO processed pickles (with --data mreo)")
     ap.add_argument("--tables", default="1,2,3,4,5,6", help="comma list of tables to run")
     ap.add_argument("--no-report", action="store_true", help="run the sweeps only")
+    ap.add_argument("--with-original", action="store_true",
+                    help="add the authors' own models (original_gan, ...) to each table, on the same folds; "
+                         "needs $MRBENCH_ORIGINAL (make tables ORIGINAL=/path/to/mr-gan) and `make original-env`")
     ap.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep, e.g. hydra/launcher=joblib")
     args = ap.parse_args(argv)
     if args.data == "mreo" and not args.data_root:
         ap.error("--data mreo needs --data-root DIR (make tables DATA=mreo DATA_ROOT=/path/to/processed)")
+    if args.with_original and not os.environ.get("MRBENCH_ORIGINAL"):
+        ap.error("--with-original runs the authors' code from your clone: set MRBENCH_ORIGINAL=/path/to/mr-gan "
+                 "(make tables ORIGINAL=/path/to/mr-gan)")
     from mrbench.config import register
     from mrbench.mlflow_store import MlflowStore
     from mrbench.results_store import StoreError
@@ -85,14 +105,15 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     failures: dict[int, list[str]] = {}
     for i, table in enumerate(tables):
-        n, done, blocks = pending_blocks(table, args.profile, extra, store)
+        table_extra = extra + (with_original(table, args.profile, extra) if args.with_original else [])
+        n, done, blocks = pending_blocks(table, args.profile, table_extra, store)
         elapsed = time.perf_counter() - t0
         print(f"== make tables: table {table} ({i + 1}/{len(tables)}): {n} grid points, {done} already finished, "
               f"{n - done} to run; elapsed {_fmt(elapsed)}", flush=True)
         dirs = []
         for j, block in enumerate(blocks):
             sweep_dir = os.path.abspath(f"multirun/make-tables/{time.strftime('%Y-%m-%d_%H-%M-%S')}-t{table}-{j}")
-            cmd = sweep_command(table, args.profile, [*extra, *block, f"hydra.sweep.dir={sweep_dir}"])
+            cmd = sweep_command(table, args.profile, [*table_extra, *block, f"hydra.sweep.dir={sweep_dir}"])
             rc = subprocess.call(cmd, env=os.environ.copy())
             dirs.append(sweep_dir)
             if rc not in (0, 1):

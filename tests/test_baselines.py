@@ -49,6 +49,8 @@ def test_each_config_is_plain_instantiation_and_fits(path):
     cfg = OmegaConf.load(path)
     assert "_target_" in cfg
     est = instantiate(cfg)
+    if getattr(est, "_mrbench_fold_evaluator", False):
+        pytest.skip("the authors' own code: evaluates whole folds (tests/test_original.py), no fit/predict")
     params = est.get_params()
     assert set(cfg) - {"_target_"} <= set(params), "config keys must be constructor arguments"
     # What the runner does after instantiating: seed and shorten where the estimator allows.

@@ -11,5 +11,7 @@ profile:
   model_params:
     gan:
       epochs: 1
+    original_gan:
+      epochs: 1
     mlp:
       epochs: 5
