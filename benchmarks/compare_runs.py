@@ -5,7 +5,7 @@ fold (the folds are the same: same seed, same protocol), and the difference of t
 tested with a paired t-test. Example, the bfloat16 check quoted in the README:
 
     python -m mrbench -m model=gan model.precision=float32,bfloat16 seed=0,1 \\
-        modality=force_temperature labeled_pct=10 profile=quick profile.estimator_params.epochs=10 \\
+        modality=force_temperature labeled_pct=10 profile=quick profile.model_params.gan.epochs=10 \\
         profile.max_folds.kfold6=6 experiment_name=precision_check \\
         hydra/launcher=joblib hydra.launcher.n_jobs=2 threads=1 fold_jobs=1
     python benchmarks/compare_runs.py --experiment precision_check --param model.precision

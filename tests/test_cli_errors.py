@@ -1,5 +1,6 @@
 """Bad input on the command line gets a clear error before any work starts."""
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -74,6 +75,12 @@ def test_a_corrupt_store_is_a_store_error_naming_the_fix(tmp_path):
     assert f"sqlite:///{db}" in r.stderr and f"mv {db} {db}.broken" in r.stderr
     assert "grid point failed" not in r.stderr
     assert db.read_bytes() == b"this is not a database" * 100, "the store was touched"
+    # The printed fix, followed exactly, gets past the error (the broken file is kept aside).
+    fix = re.search(r"mv (\S+) (\S+)", r.stderr)
+    subprocess.run(["mv", fix.group(1), fix.group(2)], check=True)
+    again, _ = _store_error(tmp_path, f"sqlite:///{db}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (tmp_path / "mlflow.db.broken").read_bytes() == b"this is not a database" * 100
 
 
 def test_an_unwritable_store_is_a_store_error_naming_the_fix(tmp_path):
