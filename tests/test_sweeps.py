@@ -111,8 +111,11 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
     # Longer GAN training per point so the kill lands inside a run.
     args = ("+experiment=table3", "profile.model_params.gan.epochs=120")
     log = open(tmp_path / "first.log", "w")
+    # A shell that starts pytest in the background ignores SIGINT, and children inherit that:
+    # give the sweep the default disposition, as a terminal's Ctrl-C would find it.
     proc = subprocess.Popen(_cmd(tmp_path, *args), cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         def running_after_some_finished():
             try:

@@ -9,11 +9,11 @@ profile:
   model_params:
     gan:
       epochs: 1
-    original_gan:
-      epochs: 1
       batch_size: 10
       disc_hidden: [32, 16]
       gen_hidden: [16, 16]
+    original_gan:
+      epochs: 1
     mlp:
       epochs: 1
       batch_size: 10
