@@ -49,6 +49,9 @@ class ProfileConfig:
     max_folds: dict = field(default_factory=lambda: {"kfold6": None, "loo": None})
     # per model (the `model=` choice), the top-level parameters this profile sets
     model_params: dict = field(default_factory=dict)
+    # table 6 on tiny data: a pool larger than the training fold becomes the whole fold
+    # (recorded as a param; the report notes the capped cells) instead of a refused point
+    cap_unlabeled_pool: bool = False
 
 
 @dataclass

@@ -90,13 +90,16 @@ def make_folds(
     unlabeled_per_class: int | None = None,
     max_folds: int | None = None,
     labeled_count: int | None = None,
+    cap_pool: bool = False,
 ) -> list[Fold]:
     """The folds of one grid point, each with its labeled rows and (table 6) unlabeled pool.
 
     Within each training fold the rows are shuffled with `seed`; per material the first
     `labeled_count` are labeled. With `unlabeled_per_class = u` (table 6) the training rows
     handed to the model are only the first `labeled + u` per material, so the pool contains
-    the labeled ones, as in the paper.
+    the labeled ones, as in the paper. `cap_pool` (the smoke profile's tiny folds) shrinks a
+    pool larger than the training fold to the whole fold instead of refusing it, so every
+    point of table 6's grid runs; the report then says those pools were capped.
     """
     y = np.asarray(y)
     groups = np.asarray(groups)
@@ -114,11 +117,13 @@ def make_folds(
             labeled.append(rows[:n_lab])
             if unlabeled_per_class is not None:
                 need = n_lab + unlabeled_per_class
+                if need > len(rows) and cap_pool:
+                    need = len(rows)
                 if need > len(rows):
                     raise ProtocolError(
                         f"the unlabeled pool asks for {n_lab} labeled + {unlabeled_per_class} unlabeled "
                         f"touches of material {c}, but its training fold has only {len(rows)}; "
-                        "lower unlabeled_per_class or use more data"
+                        "lower unlabeled_per_class, use more data or set profile.cap_unlabeled_pool"
                     )
                 pool.append(rows[:need])
         labeled_idx = np.sort(np.concatenate(labeled))

@@ -73,11 +73,15 @@ def axis_of(cfg: DictConfig) -> tuple[str, str]:
 
 
 def run_name(cfg: DictConfig, model_name: str) -> str:
+    """Short enough for MLflow's run-name column: 'T1 gan F+T+M kfold6 4%' (modality sets
+    abbreviated as the paper's tables do)."""
     axis, value = axis_of(cfg)
     unit = {"labeled_pct": "%", "force_temperature_seconds": " s", "contact_mic_seconds": " s mic"}.get(axis, "")
     shown = f"u={value}" if axis == "unlabeled_per_class" else f"{value}{unit}"
-    prefix = f"table{cfg.table} " if cfg.table is not None else ""
-    modality = cfg.modality.name.replace("contact_mic", "microphone").replace("_", "+")
+    prefix = f"T{cfg.table} " if cfg.table is not None else ""
+    tokens = cfg.modality.name.replace("contact_mic", "M").split("_")
+    short = {"force": "F", "temperature": "T", "M": "M"}
+    modality = "+".join(short[t] for t in tokens) if all(t in short for t in tokens) else cfg.modality.name
     return f"{prefix}{model_name} {modality} {cfg.protocol.name} {shown}"
 
 
@@ -167,7 +171,8 @@ def folds_of(cfg: DictConfig, y: np.ndarray, groups: np.ndarray):
     if max_folds is None:
         max_folds = (cfg.profile.max_folds or {}).get(cfg.protocol.name)
     return make_folds(y, groups, cfg.protocol.name, float(cfg.labeled_pct), int(cfg.seed),
-                      unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds)
+                      unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds,
+                      cap_pool=bool(cfg.profile.get("cap_unlabeled_pool", False)))
 
 
 def _tags(cfg, model_name, key, windows, groups, y) -> dict[str, str]:

@@ -84,14 +84,27 @@ def artifact_location(experiment_name: str) -> str | None:
     return None
 
 
+EXPERIMENT_KIND_TAG = "mlflow.experimentKind"  # read by MLflow 3's UI (main.js: useExperimentKind)
+EXPERIMENT_KIND = "custom_model_development"   # MLflow's "model training" kind; not GenAI
+
+
 def init_store(experiment_name: str) -> str:
-    """Create the store (if new) and the experiment (if new); return the experiment id."""
+    """Create the store (if new) and the experiment (if new); return the experiment id.
+
+    The experiment is tagged as model training (`mlflow.experimentKind`): without it MLflow 3
+    infers a kind, and opening a parent run switches its sidebar to the GenAI "Evaluations"
+    mode. An experiment made before that tag existed gets it here too (`make ui` also stores
+    the runs view's default columns, `mrbench.ui.set_up_view`).
+    """
     with _store_lock():
         c = client()
         exp = c.get_experiment_by_name(experiment_name)
-        if exp is not None:
-            return exp.experiment_id
-        return c.create_experiment(experiment_name, artifact_location=artifact_location(experiment_name))
+        if exp is None:
+            return c.create_experiment(experiment_name, artifact_location=artifact_location(experiment_name),
+                                       tags={EXPERIMENT_KIND_TAG: EXPERIMENT_KIND})
+        if exp.tags.get(EXPERIMENT_KIND_TAG) != EXPERIMENT_KIND:
+            c.set_experiment_tag(exp.experiment_id, EXPERIMENT_KIND_TAG, EXPERIMENT_KIND)
+        return exp.experiment_id
 
 
 def experiment_id(experiment_name: str) -> str:

@@ -277,10 +277,42 @@ def local_url(host: str, port: int) -> str:
     return f"http://{host}:{port}"
 
 
+# The runs view the printed link opens: MLflow 3 restores a "shared view state" (its Share
+# button) from the experiment tag `mlflow.sharedViewState.<key>` when the URL carries
+# `viewStateShareKey=<key>` and no filter or sort of its own; that state holds the visible
+# columns, their widths and the sort, so the link shows accuracy and the grid's params.
+VIEW_KEY = "mrbench-runs"
+VIEW_TAG_PREFIX = "mlflow.sharedViewState."
+VIEW_COLUMNS = ("metrics.`accuracy_mean`", "metrics.`accuracy_std`", "params.`model`", "params.`modality`",
+                "params.`labeled_pct`", "params.`protocol`", "tags.`table`")
+GRID_POINTS_ONLY = f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point'"
+
+
+def default_view_state() -> dict:
+    """The shared view state: grid points only (fold runs would fill MLflow's 100-run pages
+    and push table 1 behind "Load more"), sorted by name (T1 ... T6), the columns above."""
+    return {"searchFilter": GRID_POINTS_ONLY, "orderByKey": "attributes.run_name", "orderByAsc": True,
+            "lifecycleFilter": "Active", "selectedColumns": list(VIEW_COLUMNS),
+            "columnWidths": {"run_name": 260}}
+
+
+def set_up_view(c, experiment_id: str) -> None:
+    """Tag the experiment as model training (not GenAI) and store the default view state."""
+    import json
+
+    exp = c.get_experiment(experiment_id)
+    if exp.tags.get(tracking.EXPERIMENT_KIND_TAG) != tracking.EXPERIMENT_KIND:
+        c.set_experiment_tag(experiment_id, tracking.EXPERIMENT_KIND_TAG, tracking.EXPERIMENT_KIND)
+    state = json.dumps(default_view_state(), sort_keys=True)
+    if exp.tags.get(VIEW_TAG_PREFIX + VIEW_KEY) != state:
+        c.set_experiment_tag(experiment_id, VIEW_TAG_PREFIX + VIEW_KEY, state)
+
+
 def runs_url(base_url: str, experiment_id: str | None, *, search: str | None = None,
              order_by: str | None = None, ascending: bool = False) -> str:
-    """The experiment's runs view (not its traces overview); optional filter and sort are
-    MLflow's own URL state (`searchFilter`, `orderByKey`, `orderByAsc`)."""
+    """The experiment's runs view (not its traces overview). Without filter or sort: the
+    default view state (columns shown, see `default_view_state`); with them, MLflow's own URL
+    state (`searchFilter`, `orderByKey`, `orderByAsc`), which then replaces that view."""
     if experiment_id is None:
         return f"{base_url}/#/experiments"
     query = {"workflowType": "machine_learning"}
@@ -289,6 +321,8 @@ def runs_url(base_url: str, experiment_id: str | None, *, search: str | None = N
     if order_by:
         query["orderByKey"] = order_by
         query["orderByAsc"] = "true" if ascending else "false"
+    if not (search or order_by):
+        query["viewStateShareKey"] = VIEW_KEY
     return (f"{base_url}/#/experiments/{experiment_id}/runs?"
             + urllib.parse.urlencode(query, quote_via=urllib.parse.quote))
 
@@ -406,9 +440,13 @@ def find_experiment(tracking_uri: str, name: str = DEFAULT_EXPERIMENT, create: b
         c = MlflowClient(tracking_uri=tracking_uri)
         try:
             exp = c.get_experiment_by_name(name)
-            if exp is not None:
-                return exp.experiment_id
-            return c.create_experiment(name) if create else None
+            exp_id = exp.experiment_id if exp is not None else (c.create_experiment(name) if create else None)
+            if exp_id is not None:
+                try:
+                    set_up_view(c, exp_id)
+                except MlflowException as exc:  # a read-only login: the link still works, columns hidden
+                    print(f"mrbench.ui: could not store the default runs view ({exc})", file=sys.stderr)
+            return exp_id
         except MlflowException as exc:
             if auth is not None and ("401" in str(exc) or "nauthorized" in str(exc)):
                 raise UIError(

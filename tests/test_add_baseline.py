@@ -23,7 +23,7 @@ def test_baseline_from_an_outside_config_folder_runs_with_no_code_change(tmp_pat
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     line = out.stdout.strip().splitlines()[-1]
-    assert line.startswith("knn force+temperature loo 100%: accuracy") and "over 2 fold(s)" in line
+    assert line.startswith("knn F+T loo 100%: accuracy") and "over 2 fold(s)" in line
     c = MlflowClient(store)
     exp = c.get_experiment_by_name("mrbench")
     (run,) = c.search_runs([exp.experiment_id], "tags.model = 'knn' and tags.`mrbench.run_kind` = 'grid_point'")

@@ -136,7 +136,7 @@ def _check_runs_view(page, server: ui.Server, runs: dict[str, float], tmp_path: 
 
     # A filter the hint prints, through MLflow's own URL state (`searchFilter`).
     page.goto(server.runs_url(search="tags.table = '1'"))
-    table1 = [n for n in runs if n.startswith("table1 ")]
+    table1 = [n for n in runs if n.startswith("T1 ")]
     expect(page.get_by_text(f"{len(table1)} matching runs")).to_be_visible()
     for name in runs:
         expect(page.get_by_role("link", name=name, exact=True)).to_have_count(int(name in table1))
@@ -151,7 +151,7 @@ def test_printed_filters_select_what_they_say(ui_store, ui_project):
     runs the same `search_runs`)."""
     c, exp = ui_store
     parents = sorted(ui_project.runs)
-    assert _names(c, exp, "tags.table = '1'") == [n for n in parents if n.startswith("table1 ")]
+    assert _names(c, exp, "tags.table = '1'") == [n for n in parents if n.startswith("T1 ")]
     assert _names(c, exp, ui.FILTER_EXAMPLES[2]) == parents
     assert _names(c, exp, "params.model = 'svm'") == [n for n in parents if " svm " in f" {n} "]
     for example in ui.FILTER_EXAMPLES:  # every printed example is valid MLflow search syntax
@@ -164,5 +164,5 @@ def test_labeled_pct_param_reads_as_in_the_paper(ui_store):
     c, exp = ui_store
     logged = sorted({r.data.params["labeled_pct"] for r in c.search_runs([exp]) if "labeled_pct" in r.data.params})
     assert _names(c, exp, "params.model = 'svm' and params.labeled_pct = '4'") == [
-        "table1 svm force+temperature kfold6 4%"], (
+        "T1 svm F+T kfold6 4%"], (
         f"labeled_pct is logged as {logged}; log it as f'{{cfg.labeled_pct:g}}' in mrbench/runner.py")

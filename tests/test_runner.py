@@ -25,7 +25,7 @@ def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
     c = MlflowClient(store)
     run = c.get_run(res.run_id)
     assert run.info.status == "FINISHED"
-    assert run.info.run_name == "svm force+temperature kfold6 100%"
+    assert run.info.run_name == "svm F+T kfold6 100%"
     tags = run.data.tags
     assert tags["data.source"] == "simulated" and tags["model"] == "svm" and tags["profile"] == "smoke"
     for t in ("data.fingerprint", "git.commit", "device", "versions.torch", "code.version"):
@@ -122,7 +122,8 @@ def test_table6_pool_larger_than_fold_is_refused_before_any_run(store, make_cfg)
     from mrbench.protocols import ProtocolError
 
     with pytest.raises(ProtocolError, match="unlabeled_per_class"):
-        runner.run(make_cfg("unlabeled_per_class=960", "labeled_pct=4"), model_name="gan")
+        runner.run(make_cfg("unlabeled_per_class=960", "labeled_pct=4", "profile.cap_unlabeled_pool=false"),
+                   model_name="gan")
     assert _parents(store) == []
 
 

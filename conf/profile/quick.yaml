@@ -5,6 +5,7 @@
 # `model_params.<model>` sets those parameters of that model only (by name, top level).
 profile:
   name: quick
+  cap_unlabeled_pool: false
   max_folds:
     kfold6: 2
     loo: 6

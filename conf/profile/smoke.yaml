@@ -3,6 +3,7 @@
 # `model_params.<model>` sets those parameters of that model only (by name, top level).
 profile:
   name: smoke
+  cap_unlabeled_pool: true  # table 6: pools larger than the tiny fold become the whole fold (noted in the report)
   max_folds:
     kfold6: 2
     loo: 2
