@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         from mrbench.report import compile_report
 
         paths = compile_report(profile=args.profile, source="mreo" if args.data == "mreo" else "simulated")
-        for p in (paths.markdown, paths.latex, paths.results, paths.comparisons, paths.verdicts, *paths.figures):
+        for p in paths.files():  # every file the report wrote, index.html included
             print(f"wrote {p}")
         print(f"report logged to MLflow run {paths.run_id}")
     n_failed = sum(len(v) for v in failures.values())
