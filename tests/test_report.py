@@ -322,13 +322,64 @@ def test_latex_one_booktabs_table_per_paper_table(report):
     assert tex.count("\\begin{table}") == 6 and tex.count("\\toprule") == 6 and tex.count("\\bottomrule") == 6
     captions = re.findall(r"\\caption\{(.*)\}", tex)
     assert len(captions) == 6
-    for cap in captions:
-        assert "SIMULATED data" in cap and "Profile smoke" in cap and "abc1234def" in cap
+    for cap in captions:  # short: LaTeX adds "Table N:" itself, the method notes are not repeated
+        assert not cap.startswith("Table") and len(cap) < 200, cap
+        assert "simulated data" in cap and "profile smoke" in cap and "abc1234def" in cap
+        assert "Nadeau" not in cap
+    assert tex.count("Nadeau-Bengio") == 1  # the tests are explained once, under table 1
+    assert tex.count("\\mrbenchfit{") == 6  # every tabular scaled to the text width if wider
     t1 = tex.split("\\label{tab:mrbench-1}")[1].split("\\end{table}")[0]
     assert t1.count("\\emph{paper}") == 7 and "---" in t1
     body = [ln for ln in t1.splitlines() if ln.endswith("\\\\") and not ln.startswith(" &")]
     assert len(body) == 1 + 7  # the header row, then one measured row per modality set
     assert all(ln.count("&") == 8 for ln in body)
+
+
+def test_index_html_has_every_table_the_paper_values_and_figures(report):
+    paths, facts, res = report
+    page = paths.index.read_text()
+    assert paths.index in paths.files() and paths.index.name == "index.html"
+    for t in range(1, 7):
+        assert f'id="table-{t}"' in page and f"<h2>Table {t}:" in page
+    assert "Table 1: Table 1" not in page and "<h2>Table 1: GAN" in page
+    assert 'id="meta-profile">smoke<' in page and 'id="meta-commit">abc1234def' in page
+    assert "paper 88.8" in page or "paper " in page
+    assert page.count("data:image/png;base64,") == 6  # figures inline: the page opens anywhere
+    assert "http://" not in page.replace("http://www.w3.org", "") and "https://" not in page
+    assert 'class="num gan-better"' in page  # the paired test's colour
+    assert "Verdicts" in page and "not comparable" in page
+
+
+def test_index_html_links_cells_to_mlflow_runs(report, monkeypatch):
+    paths, facts, res = report
+    monkeypatch.setenv("MRBENCH_UI_URL", "http://127.0.0.1:5000/")
+    out = compile_report(out=facts["tmp"] / "linked", log_to_mlflow=False, make_figures=False)
+    page = out.index.read_text()
+    run_id = res[(res["table"] == 2) & (res["n"] > 0)]["run_id"].iloc[0]
+    assert f'href="http://127.0.0.1:5000/#/experiments/{facts["exp_id"]}/runs/{run_id}"' in page
+    assert "href=" not in paths.index.read_text().split("<section")[1]  # no address known: no links
+
+
+def test_report_notes_say_where_cells_differ_from_the_paper(report):
+    paths, facts, res = report
+    md = paths.markdown.read_text()
+    t1 = md.split("## Table 1:")[1].split("\n## ")[0]
+    # 2 objects x 100 touches per material: 4 % is 6 labeled touches here, not the paper's 40
+    assert "> Note: This data has 200 touches per material" in t1 and "4 % = 6" in t1
+    t6 = md.split("## Table 6:")[1].split("\n## ")[0]
+    assert "Pools: 6 labeled per material (the paper: 40" in t6
+    assert "of 14 paper cells" not in t6.split("> Note")[1]  # table 6 is complete: no missing note
+    assert "paper cells have no finished run" in t1  # table 1 misses one on purpose, and says why
+
+
+def test_compiling_again_updates_the_one_report_run(report):
+    paths, facts, res = report
+    again = compile_report(out=facts["tmp"] / "reports", make_figures=False)
+    c = MlflowClient(facts["uri"])
+    runs = c.search_runs([facts["exp_id"]], "tags.`mrbench.run_kind` = 'report' and tags.profile = 'smoke'",
+                         run_view_type=ViewType.ALL)
+    assert [r.info.run_id for r in runs] == [paths.run_id] == [again.run_id]
+    assert runs[0].info.status == "FINISHED"
 
 
 def test_figures_and_mlflow_report_run(report):

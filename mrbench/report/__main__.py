@@ -19,6 +19,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--source", default=None, help="simulated | mreo (default: the one with most runs)")
     ap.add_argument("--no-mlflow", action="store_true", help="do not log the report as an MLflow run")
     ap.add_argument("--no-figures", action="store_true", help="tables only (faster)")
+    ap.add_argument("--ui-url", default=None, help="MLflow UI address for run links in index.html, e.g. the one "
+                    "`make ui` prints (default: $MRBENCH_UI_URL; none: no links)")
     args = ap.parse_args(argv)
     for noisy in ("mlflow", "alembic", "urllib3"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
@@ -28,14 +30,16 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         paths = compile_report(args.experiment, args.out, args.profile, args.source,
-                               log_to_mlflow=not args.no_mlflow, make_figures=not args.no_figures)
+                               log_to_mlflow=not args.no_mlflow, make_figures=not args.no_figures,
+                               ui_url=args.ui_url)
     except ReportError as exc:
         print(f"mrbench.report: {exc}", file=sys.stderr)
         return 2
     for note in paths.notes:
         print(f"note: {note}")
-    print(f"wrote {paths.markdown}, {paths.latex}, {paths.results}, {paths.comparisons}, {paths.verdicts} "
-          f"and {len(paths.figures)} figure files under {paths.out / 'figures'}")
+    for p in paths.files():
+        print(f"wrote {p}")
+    print(f"open {paths.index.resolve().as_uri()} to see the tables, verdicts and figures together")
     if paths.run_id:
         print(f"logged as MLflow run {paths.run_id} in {tracking.tracking_uri()}")
     return 0

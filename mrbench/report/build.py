@@ -1,7 +1,8 @@
 """`compile_report`: the store -> the paper's tables, comparisons, verdicts and figures.
 
-Reads the MLflow store alone (it runs nothing), writes reports/ and logs the same files to
-MLflow as one run tagged `mrbench.run_kind=report`.
+Reads the MLflow store alone (it runs nothing), writes reports/ (index.html, tables.md,
+tables.tex, the CSVs, figures/) and logs the same files to MLflow in one run per (profile,
+data source) tagged `mrbench.run_kind=report`, updated in place by every compile.
 """
 from __future__ import annotations
 
@@ -14,11 +15,13 @@ from pathlib import Path
 import pandas as pd
 
 from mrbench import provenance, tracking
-from mrbench.report import collect, figures
+from mrbench.report import collect, figures, html
 from mrbench.report.cells import build_cells
 from mrbench.report.compare import annotate, compare
+from mrbench.report.notes import pool_labeled_count, table_notes
 from mrbench.report.paper import layouts, load_paper, model_label, modality_short
-from mrbench.report.tables import Meta, document_latex, document_markdown, results_frame
+from mrbench.report.latex import document_latex
+from mrbench.report.tables import Meta, document_markdown, results_frame
 from mrbench.report.verdicts import verdicts
 
 log = logging.getLogger(__name__)
@@ -35,12 +38,13 @@ class ReportPaths:
     results: Path
     comparisons: Path
     verdicts: Path
+    index: Path
     figures: list[Path] = field(default_factory=list)
     run_id: str | None = None
     notes: list[str] = field(default_factory=list)
 
     def files(self) -> list[Path]:
-        return [self.markdown, self.latex, self.results, self.comparisons, self.verdicts, *self.figures]
+        return [self.index, self.markdown, self.latex, self.results, self.comparisons, self.verdicts, *self.figures]
 
 
 def _label(c: pd.Series) -> str:
@@ -77,12 +81,12 @@ def _confusions(store: collect.Store, cells: pd.DataFrame) -> list[tuple[str, pd
     return out
 
 
-def _figures(store, cells, folder: Path, source: str, profile: str) -> list[Path]:
+def _figures(store, cells, folder: Path, source: str, profile: str, pool_labeled: int | None) -> list[Path]:
     made = {
         "accuracy_vs_labeled_kfold6": figures.labeled_fraction(cells, "kfold6", source, profile),
         "accuracy_vs_labeled_loo": figures.labeled_fraction(cells, "loo", source, profile),
         "accuracy_vs_duration": figures.durations(cells, source, profile),
-        "accuracy_vs_unlabeled": figures.unlabeled_pool(cells, source, profile),
+        "accuracy_vs_unlabeled": figures.unlabeled_pool(cells, source, profile, pool_labeled),
         "loo_per_object": figures.loo_objects(_per_object(store, cells), source, profile),
         "confusion_matrices": figures.confusions(_confusions(store, cells), source, profile),
     }
@@ -93,13 +97,26 @@ def _figures(store, cells, folder: Path, source: str, profile: str) -> list[Path
     return paths
 
 
-def _log_run(store: collect.Store, paths: ReportPaths, meta: Meta, n_runs: int) -> str:
+def _report_run(store: collect.Store, meta: Meta) -> str:
+    """The one report run of (profile, data source): found and reused, else created."""
     c = store.client
-    run = c.create_run(store.experiment_id, run_name=f"report {meta.profile} {meta.source}", tags={
-        tracking.RUN_KIND_TAG: "report", "profile": meta.profile, "data.source": meta.source,
-        "git.commit": provenance.git_commit(), "report.run_commits": meta.commit_text,
-        "report.grid_runs": str(n_runs)})
-    run_id = run.info.run_id
+    found = c.search_runs([store.experiment_id], filter_string=(
+        f"tags.`{tracking.RUN_KIND_TAG}` = 'report' and tags.profile = '{meta.profile}' "
+        f"and tags.`data.source` = '{meta.source}'"), order_by=["attributes.start_time ASC"], max_results=1)
+    if found:
+        return found[0].info.run_id
+    return c.create_run(store.experiment_id, run_name=f"report {meta.profile} {meta.source}", tags={
+        tracking.RUN_KIND_TAG: "report", "profile": meta.profile, "data.source": meta.source}).info.run_id
+
+
+def _log_run(store: collect.Store, paths: ReportPaths, meta: Meta, n_runs: int) -> str:
+    """Log the report's files to its run (same paths each time: a compile replaces them)."""
+    c = store.client
+    run_id = _report_run(store, meta)
+    c.update_run(run_id, status="RUNNING")
+    for k, v in {"git.commit": provenance.git_commit(), "report.run_commits": meta.commit_text,
+                 "report.grid_runs": str(n_runs), "report.compiled": meta.generated}.items():
+        c.set_tag(run_id, k, v)
     try:
         for p in paths.files():
             c.log_artifact(run_id, str(p), "figures" if p.parent.name == "figures" else None)
@@ -112,12 +129,13 @@ def _log_run(store: collect.Store, paths: ReportPaths, meta: Meta, n_runs: int) 
 
 def compile_report(experiment: str = "mrbench", out: str | Path = "reports", profile: str | None = None,
                    source: str | None = None, tracking_uri: str | None = None, log_to_mlflow: bool = True,
-                   reference: str = "gan", make_figures: bool = True) -> ReportPaths:
+                   reference: str = "gan", make_figures: bool = True, ui_url: str | None = None) -> ReportPaths:
     """Compile the report from the store alone and return where it was written.
 
     `profile` / `source` pick the slice of the store (default: the one with the most finished
     runs); `reference` is the model the others are tested against; `make_figures=False` writes
-    the tables only (a few seconds faster).
+    the tables only (a few seconds faster); `ui_url` (else $MRBENCH_UI_URL) is the MLflow UI
+    whose runs the page's cells link to.
     """
     store = collect.open_store(experiment, tracking_uri)
     runs, notes = collect.choose_slice(collect.grid_runs(store), profile, source)
@@ -158,11 +176,17 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = ReportPaths(out, out / "tables.md", out / "tables.tex", out / "results.csv", out / "comparisons.csv",
-                        out / "verdicts.csv", notes=notes)
-    paths.figures = _figures(store, cells, out / "figures", src, prof) if make_figures else []
+                        out / "verdicts.csv", out / "index.html", notes=notes)
+    per_table = table_notes(cells, used, sorted(lays))
+    pool_labeled = pool_labeled_count(cells, used)
+    paths.figures = _figures(store, cells, out / "figures", src, prof, pool_labeled) if make_figures else []
     pngs = [p.relative_to(out).as_posix() for p in paths.figures if p.suffix == ".png"]
-    paths.markdown.write_text(document_markdown(cells, comparisons, verdict, lays, meta, pngs), encoding="utf-8")
-    paths.latex.write_text(document_latex(cells, lays, meta), encoding="utf-8")
+    paths.markdown.write_text(document_markdown(cells, comparisons, verdict, lays, meta, pngs, per_table),
+                              encoding="utf-8")
+    paths.latex.write_text(document_latex(cells, lays, meta, per_table), encoding="utf-8")
+    html.write(paths.index, cells=cells, verdicts=verdict, layouts=lays, meta=meta, notes=per_table,
+               figures=paths.figures, experiment_id=store.experiment_id, base_url=html.ui_url(ui_url),
+               comparisons=comparisons)
     results_frame(cells).to_csv(paths.results, index=False)
     comparisons.to_csv(paths.comparisons, index=False)
     verdict.to_csv(paths.verdicts, index=False)

@@ -81,6 +81,8 @@ def _row(run) -> dict:
         "ft_seconds": _float(params.get("ft_seconds")), "mic_seconds": _float(params.get("mic_seconds")),
         "seed": _float(params.get("seed")),
         "objects_per_material": _float(params.get("data.objects_per_material")),
+        "touches_per_object": _float(params.get("data.touches_per_object")),
+        "cap_unlabeled_pool": params.get("profile.cap_unlabeled_pool", "False") == "True",
         "n_folds": _float(metrics.get("n_folds", params.get("n_folds"))),
         "accuracy_mean": _float(metrics.get("accuracy_mean")),
         "accuracy_std": _float(metrics.get("accuracy_std")),

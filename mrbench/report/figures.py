@@ -1,7 +1,8 @@
 """The report's figures (matplotlib, Agg): each saved as PNG and PDF under reports/figures/.
 
 Measured values are filled markers with std error bars; the paper's values are hollow
-markers of the same colour, so the two cannot be confused. Every title names the data.
+markers of the same colour, so the two cannot be confused. Every title names the data and
+the profile; axes whose values crowd on a log scale (pools, windows) are categorical.
 """
 from __future__ import annotations
 
@@ -17,9 +18,9 @@ import pandas as pd  # noqa: E402
 from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, model_label, modality_label  # noqa: E402
 
 
-def data_title(source: str, profile: str) -> str:
+def data_title(source: str, profile: str, paper_markers: bool = True) -> str:
     what = "SIMULATED data, not the paper's" if source == "simulated" else f"{source} data"
-    return f"{what}; profile {profile}; hollow markers: the paper"
+    return f"{what}; profile {profile}" + ("; hollow markers: the paper" if paper_markers else "")
 
 
 def save(fig, folder: Path, name: str) -> list[Path]:
@@ -38,9 +39,12 @@ def _colors(models) -> dict[str, str]:
     return {m: cycle[i % len(cycle)] for i, m in enumerate(dict.fromkeys(models))}
 
 
-def _curves(ax, cells: pd.DataFrame, colors: dict, log_x: bool) -> None:
+def _curves(ax, cells: pd.DataFrame, colors: dict, scale: str) -> None:
+    """One line per model; `scale` 'log' (labeled %) or 'categorical' (evenly spaced values)."""
+    xs = sorted(cells["value"].astype(float).unique())
+    pos = {x: (i if scale == "categorical" else x) for i, x in enumerate(xs)}
     for model, g in cells.groupby("model", sort=False):
-        g = g.drop_duplicates(["value"]).assign(x=lambda d: d["value"].astype(float)).sort_values("x")
+        g = g.drop_duplicates(["value"]).assign(x=lambda d: d["value"].astype(float).map(pos)).sort_values("x")
         c = colors[model]
         got = g[g["n"] > 0]
         if len(got):
@@ -50,24 +54,23 @@ def _curves(ax, cells: pd.DataFrame, colors: dict, log_x: bool) -> None:
         if len(ref):
             ax.plot(ref["x"], ref["paper"], linestyle=":", marker="o", mfc="none", color=c, ms=6,
                     label=f"{model_label(model)} (paper)")
-    if log_x == "symlog":
-        ax.set_xscale("symlog", linthresh=40, linscale=0.5)
-    elif log_x:
+    if scale == "log":
         ax.set_xscale("log")
-    xs = sorted(cells["value"].astype(float).unique())
-    ax.set_xticks(xs, [f"{x:g}" for x in xs])
+    ax.set_xticks([pos[x] for x in xs], [f"{x:g}" for x in xs], fontsize=8)
+    if scale == "categorical":
+        ax.set_xlim(-0.5, len(xs) - 0.5)
     ax.minorticks_off()
     ax.grid(alpha=0.3)
 
 
-def _panels(cells: pd.DataFrame, key: str, title, xlabel: str, log_x: bool, suptitle: str):
+def _panels(cells: pd.DataFrame, key: str, title, xlabel: str, scale: str, suptitle: str):
     groups = list(dict.fromkeys(cells[key]))
     ncols = min(4, len(groups))
     nrows = int(np.ceil(len(groups) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.0 * nrows), squeeze=False, sharey=True)
     colors = _colors(cells["model"])
     for ax, grp in zip(axes.flat, groups):
-        _curves(ax, cells[cells[key] == grp], colors, log_x)
+        _curves(ax, cells[cells[key] == grp], colors, scale)
         ax.set_title(title(grp), fontsize=9)
         ax.set_xlabel(xlabel, fontsize=8)
     for ax in list(axes.flat)[len(groups):]:
@@ -92,7 +95,7 @@ def labeled_fraction(cells: pd.DataFrame, protocol: str, source: str, profile: s
     c = cells[(cells["axis"] == "labeled_pct") & (cells["protocol"] == protocol)]
     if c.empty:
         return None
-    return _panels(c, "modality", modality_label, "labeled (%)", True,
+    return _panels(c, "modality", modality_label, "labeled (%)", "log",
                    f"Accuracy vs labeled fraction, {PROTOCOL_LABELS.get(protocol, protocol)}\n"
                    f"({data_title(source, profile)})")
 
@@ -102,16 +105,19 @@ def durations(cells: pd.DataFrame, source: str, profile: str):
     if c.empty:
         return None
     c["panel"] = [f"{modality_label(m)}|{a}" for m, a in zip(c["modality"], c["axis"])]
-    return _panels(c, "panel", lambda p: f"{p.split('|')[0]}, {AXIS_LABELS[p.split('|')[1]]}", "seconds", True,
+    return _panels(c, "panel", lambda p: f"{p.split('|')[0]}, {AXIS_LABELS[p.split('|')[1]]}", "seconds",
+                   "categorical",
                    f"Accuracy vs contact duration, fully labeled (table 5)\n({data_title(source, profile)})")
 
 
-def unlabeled_pool(cells: pd.DataFrame, source: str, profile: str):
+def unlabeled_pool(cells: pd.DataFrame, source: str, profile: str, labeled: int | None = None):
+    """Table 6; `labeled` is the real labeled count per material of its runs (the paper's: 40)."""
     c = cells[cells["axis"] == "unlabeled_per_class"].copy()
     if c.empty:
         return None
-    return _panels(c, "modality", modality_label, "unlabeled touches per material", "symlog",
-                   f"Accuracy vs unlabeled pool size, 40 labeled per material (table 6)\n"
+    count = f"{labeled} labeled per material" + (" (the paper: 40)" if labeled not in (None, 40) else "")
+    return _panels(c, "modality", modality_label, "unlabeled touches per material (categorical)", "categorical",
+                   f"Accuracy vs unlabeled pool size, {count if labeled else 'labeled count unknown'} (table 6)\n"
                    f"({data_title(source, profile)})")
 
 
@@ -132,22 +138,27 @@ def loo_objects(per_object: pd.DataFrame, source: str, profile: str):
         if materials[i] != materials[i - 1]:
             ax.axhline(i - 0.5, color="k", lw=0.6)
     fig.colorbar(im, ax=ax, label="accuracy on the held-out object (%)", fraction=0.03, pad=0.01)
-    ax.set_title(f"Leave-one-object-out: which objects fail\n({data_title(source, profile).split(';')[0]})",
-                 fontsize=9)
+    ax.set_title(f"Leave-one-object-out: which objects fail\n({data_title(source, profile, False)})", fontsize=9)
     fig.tight_layout()
     return fig
 
 
 def confusions(matrices: list[tuple[str, pd.DataFrame]], source: str, profile: str):
-    """Row-normalised confusion matrices (percent of each true material), one panel per run."""
+    """Row-normalised confusion matrices (percent of each true material), one panel per run.
+
+    Only materials that were tested appear as rows: under leave-one-object-out with a capped
+    number of folds, a material never held out has no row (an all-zero row would read as 0 %)."""
     if not matrices:
         return None
     ncols = min(3, len(matrices))
     nrows = int(np.ceil(len(matrices) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.8 * ncols, 3.6 * nrows), squeeze=False)
     for ax, (title, cm) in zip(axes.flat, matrices):
+        cm = cm[cm.sum(axis=1) > 0]
         m = cm.to_numpy(dtype=float)
         pct = 100 * m / np.maximum(m.sum(axis=1, keepdims=True), 1)
+        if len(cm) < len(cm.columns):
+            title = f"{title}\n{len(cm)} of {len(cm.columns)} materials tested"
         ax.imshow(pct, cmap="Blues", vmin=0, vmax=100)
         for (i, j), v in np.ndenumerate(pct):
             ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=6, color="white" if v > 60 else "black")
@@ -158,7 +169,6 @@ def confusions(matrices: list[tuple[str, pd.DataFrame]], source: str, profile: s
         ax.set_ylabel("true", fontsize=7)
     for ax in list(axes.flat)[len(matrices):]:
         ax.set_visible(False)
-    fig.suptitle(f"Confusion matrices, % of each true material ({data_title(source, profile).split(';')[0]})",
-                 fontsize=10)
+    fig.suptitle(f"Confusion matrices, % of each true material ({data_title(source, profile, False)})", fontsize=10)
     fig.tight_layout()
     return fig

@@ -1,4 +1,4 @@
-"""Render the tidy cells as the paper's tables: Markdown (GitHub), LaTeX (booktabs), CSV.
+"""Render the tidy cells as the paper's tables: Markdown (GitHub) and CSV (LaTeX: `latex`).
 
 Layout per paper table: its rows (model, modality set) and columns (labeled %, seconds,
 unlabeled per material) in the paper's order, extra models as extra rows. A cell shows the
@@ -104,7 +104,7 @@ def legend(comparisons: pd.DataFrame) -> str:
             "difference (per-object accuracies are bounded and far from normal).")
 
 
-def table_markdown(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
+def table_markdown(cells: pd.DataFrame, layout: Layout, meta: Meta, notes: list[str] = ()) -> str:
     lines = [f"## {layout.title()}", "",
              f"Data: **{meta.data_text}** · profile `{meta.profile}` · commit `{meta.commit_text}` · "
              f"{_status(cells, layout.table)}", ""]
@@ -119,47 +119,8 @@ def table_markdown(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
             tds = [f"{_measured(c)}<br>{_paper(c)}" for _, c in r.sort_values("col").iterrows()]
             lines.append(f"| {m} | {mod} | " + " | ".join(tds) + " |")
         lines.append("")
+    lines += [f"> Note: {n}" + "\n" for n in notes]
     return "\n".join(lines)
-
-
-def _tex(s: str) -> str:
-    return (s.replace("\\", "\\textbackslash{}").replace("_", "\\_").replace("%", "\\%").replace("&", "\\&")
-            .replace("#", "\\#").replace("Δ", "$\\Delta$").replace("±", "$\\pm$").replace("—", "---")
-            .replace("†", "$\\dagger$").replace("<", "$<$").replace(">", "$>$"))
-
-
-def table_latex(cells: pd.DataFrame, layout: Layout, meta: Meta) -> str:
-    blocks = list(_blocks(cells, layout.table))
-    width = max(len(cols) for _, cols, _ in blocks)
-    caption = (f"{layout.title()}. Mean accuracy (%) ± std over folds, number of folds in parentheses; "
-               f"the paper's value below it, then Δ = measured - paper; — = no finished run. "
-               f"Data: {meta.data_text}. Profile {meta.profile}; commit {meta.commit_text}. "
-               f"{_status(cells, layout.table)}. {legend(pd.DataFrame())}")
-    out = ["\\begin{table}[t]", "\\centering", "\\small", "\\setlength{\\tabcolsep}{3pt}",
-           f"\\caption{{{_tex(caption)}}}", f"\\label{{tab:mrbench-{layout.table}}}",
-           "\\begin{tabular}{ll" + "r" * width + "}", "\\toprule"]
-    for b_i, (axis, cols, rows) in enumerate(blocks):
-        if b_i:
-            out.append("\\midrule")
-        out.append(f" & & \\multicolumn{{{len(cols)}}}{{c}}{{{_tex(AXIS_LABELS.get(axis, axis))}}} \\\\")
-        out.append(f"\\cmidrule(lr){{3-{2 + len(cols)}}}")
-        out.append("Model & Modality set & " + " & ".join(_tex(_col_label(axis, v)) for v in cols) + " \\\\")
-        out.append("\\midrule")
-        for r_i, r in enumerate(rows):
-            r = r.sort_values("col")
-            first = r.iloc[0]
-            m, mod = _row_label(first["model"], first["protocol"], first["modality"], first["paper_row"])
-            meas = [_measured(c, tex=True) for _, c in r.iterrows()]
-            pap = [_paper(c, tex=True) for _, c in r.iterrows()]
-            dif = ["" if pd.isna(c["difference"]) else f"${_signed(c['difference'])}$" for _, c in r.iterrows()]
-            if r_i:
-                out.append("\\addlinespace")
-            out.append(f"{_tex(m)} & {_tex(mod)} & " + " & ".join(meas) + " \\\\")
-            if any(pap):
-                out.append(" & \\emph{paper} & " + " & ".join(pap) + " \\\\")
-                out.append(" & $\\Delta$ & " + " & ".join(dif) + " \\\\")
-    out += ["\\bottomrule", "\\end{tabular}", "\\end{table}", ""]
-    return "\n".join(out)
 
 
 def comparisons_markdown(comparisons: pd.DataFrame) -> str:
@@ -211,7 +172,8 @@ def verdicts_markdown(verdicts: pd.DataFrame, meta: Meta) -> str:
     return "\n".join(lines + [""])
 
 
-def document_markdown(cells, comparisons, verdicts, layouts, meta: Meta, figures: list[str]) -> str:
+def document_markdown(cells, comparisons, verdicts, layouts, meta: Meta, figures: list[str],
+                      notes: dict[int, list[str]] | None = None) -> str:
     head = [f"# mrbench report: the paper's tables 1-6 (profile `{meta.profile}`, data `{meta.source}`)", "",
             f"> Data: **{meta.data_text}**.", "",
             f"Compiled {meta.generated} from the MLflow store `{meta.uri}`, experiment `{meta.experiment}`; "
@@ -221,18 +183,11 @@ def document_markdown(cells, comparisons, verdicts, layouts, meta: Meta, figures
             legend(comparisons), ""]
     if meta.notes:
         head += ["Notes:", ""] + [f"- {n}" for n in meta.notes] + [""]
-    body = [table_markdown(cells, layouts[t], meta) for t in sorted(layouts)]
+    body = [table_markdown(cells, layouts[t], meta, (notes or {}).get(t, [])) for t in sorted(layouts)]
     tail = [comparisons_markdown(comparisons), verdicts_markdown(verdicts, meta)]
     if figures:
         tail += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
     return "\n".join(head + body + tail)
-
-
-def document_latex(cells, layouts, meta: Meta) -> str:
-    head = ["% mrbench report: the paper's tables 1-6. Needs \\usepackage{booktabs}.",
-            f"% Data: {meta.data_text}.", f"% Store {meta.uri}, experiment {meta.experiment}; compiled {meta.generated}.",
-            ""]
-    return "\n".join(head + [table_latex(cells, layouts[t], meta) for t in sorted(layouts)])
 
 
 def results_frame(cells: pd.DataFrame) -> pd.DataFrame:
