@@ -26,7 +26,9 @@ install: $(STAMP)
 browser:
 	@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null)
 
+# pdflatex for the tables.tex compile test (Debian's TeX Live, base + recommended: booktabs).
 test: $(STAMP) browser
+	@command -v pdflatex >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends texlive-latex-base texlive-latex-recommended >/dev/null)
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 clean:
@@ -47,9 +49,12 @@ tables: $(STAMP)
 jemalloc:
 	@test -e $(JEMALLOC) || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libjemalloc2 >/dev/null)
 
-# Compile reports/ from the MLflow store alone (any MLFLOW_TRACKING_URI), running nothing.
+# Compile reports/ (index.html first) from the MLflow store alone (any MLFLOW_TRACKING_URI),
+# running nothing. UI_URL=http://127.0.0.1:5000 (what `make ui` prints; or $$MRBENCH_UI_URL)
+# links each cell of index.html to its MLflow run.
+UI_URL ?=
 report: $(STAMP)
-	$(PY) -m mrbench.report
+	$(PY) -m mrbench.report $(if $(UI_URL),--ui-url '$(UI_URL)')
 
 # make bench: the GAN step, reference vs optimised, against the matmul peak and (when
 # `make keras-env` was run) the original's structure in Keras 2.0.9 + Theano, same run.
