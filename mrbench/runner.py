@@ -73,16 +73,18 @@ def axis_of(cfg: DictConfig) -> tuple[str, str]:
 
 
 def run_name(cfg: DictConfig, model_name: str) -> str:
-    """Short enough for MLflow's run-name column: 'T1 gan F+T+M kfold6 4%' (modality sets
-    abbreviated as the paper's tables do)."""
+    """Short enough for MLflow's run-name column (about 23 characters): 'T1 gan F+T+M 4%'
+    (modality sets abbreviated as the paper's tables do; a table fixes the protocol, so only a
+    point outside the tables names it: 'svm F+T kfold6 100%')."""
     axis, value = axis_of(cfg)
-    unit = {"labeled_pct": "%", "force_temperature_seconds": " s", "contact_mic_seconds": " s mic"}.get(axis, "")
+    unit = {"labeled_pct": "%", "force_temperature_seconds": " s", "contact_mic_seconds": " s"}.get(axis, "")
     shown = f"u={value}" if axis == "unlabeled_per_class" else f"{value}{unit}"
     prefix = f"T{cfg.table} " if cfg.table is not None else ""
     tokens = cfg.modality.name.replace("contact_mic", "M").split("_")
     short = {"force": "F", "temperature": "T", "M": "M"}
     modality = "+".join(short[t] for t in tokens) if all(t in short for t in tokens) else cfg.modality.name
-    return f"{prefix}{model_name} {modality} {cfg.protocol.name} {shown}"
+    protocol = "" if cfg.table is not None else f" {cfg.protocol.name}"
+    return f"{prefix}{model_name} {modality}{protocol} {shown}"
 
 
 def _param_names(target: str) -> set[str] | None:

@@ -283,17 +283,16 @@ def local_url(host: str, port: int) -> str:
 # columns, their widths and the sort, so the link shows accuracy and the grid's params.
 VIEW_KEY = "mrbench-runs"
 VIEW_TAG_PREFIX = "mlflow.sharedViewState."
-VIEW_COLUMNS = ("metrics.`accuracy_mean`", "metrics.`accuracy_std`", "params.`model`", "params.`modality`",
-                "params.`labeled_pct`", "params.`protocol`", "tags.`table`")
+VIEW_COLUMNS = ("metrics.`accuracy_mean`", "params.`model`", "params.`modality`", "params.`labeled_pct`",
+                "params.`protocol`")
 GRID_POINTS_ONLY = f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point'"
 
 
 def default_view_state() -> dict:
     """The shared view state: grid points only (fold runs would fill MLflow's 100-run pages
-    and push table 1 behind "Load more"), sorted by name (T1 ... T6), the columns above."""
-    return {"searchFilter": GRID_POINTS_ONLY, "orderByKey": "attributes.run_name", "orderByAsc": True,
-            "lifecycleFilter": "Active", "selectedColumns": list(VIEW_COLUMNS),
-            "columnWidths": {"run_name": 260}}
+    and push table 1 behind "Load more"), sorted by name (T1 first), the columns above."""
+    return {"searchFilter": GRID_POINTS_ONLY, "orderByKey": "tags.`mlflow.runName`", "orderByAsc": True,
+            "lifecycleFilter": "Active", "selectedColumns": list(VIEW_COLUMNS)}
 
 
 def set_up_view(c, experiment_id: str) -> None:

@@ -1,8 +1,11 @@
 """`make ui` seen by a researcher: real smoke runs in a store, MLflow's server, headless Chromium.
 
 Drives Debian's chromium (installed by `make browser`, never a downloaded browser) with
-Playwright's Python client to the runs view that `make ui` prints, shows the accuracy column
-(metric columns start hidden in MLflow 3.x) and checks the printed filters select what they say.
+Playwright's Python client to the runs view that `make ui` prints: that link alone must show the
+accuracy_mean column with the runs' values (MLflow 3 starts metric columns hidden; the link names
+a shared view state `make ui` stores, `mrbench.ui.default_view_state`), the experiment must be a
+model-training one (never GenAI's "Evaluations" sidebar), and the printed filters select what
+they say.
 """
 from __future__ import annotations
 
@@ -93,15 +96,6 @@ def ui_page():
             browser.close()
 
 
-def _show_columns(page, *names: str) -> None:
-    """Toggle columns in MLflow's 'Columns' selector: metrics and params start hidden; the
-    attribute columns we do not need are unticked so the metric fits on screen."""
-    page.get_by_role("button", name="Columns").click()
-    for name in names:  # .first: a param listed before a tag of the same name
-        page.locator(f'.du-bois-light-tree-node-content-wrapper[title="{name}"]').first.click()
-    page.keyboard.press("Escape")
-
-
 def test_runs_view_shows_runs_and_accuracy(ui_server, ui_project, ui_page, tmp_path):
     try:
         _check_runs_view(ui_page, ui_server, ui_project.runs, tmp_path)
@@ -115,13 +109,14 @@ def _check_runs_view(page, server: ui.Server, runs: dict[str, float], tmp_path: 
     from playwright.sync_api import expect
 
     url = server.runs_url()
-    assert url.endswith(f"/#/experiments/{server.experiment_id}/runs?workflowType=machine_learning")
+    assert url.endswith(f"/#/experiments/{server.experiment_id}/runs?workflowType=machine_learning"
+                        f"&viewStateShareKey={ui.VIEW_KEY}")
     assert url in ui.hint(server, "ui")
     page.goto(url)
     for name in runs:
         expect(page.get_by_role("link", name=name, exact=True)).to_be_visible()
 
-    _show_columns(page, "Dataset", "Source", "Models", "accuracy_mean", "labeled_pct", "model")
+    # No clicks: the printed link itself shows the accuracy and the grid's parameters.
     cells = page.locator('[role="gridcell"][col-id="metrics.`accuracy_mean`"]')
     expect(cells).to_have_count(len(runs))
     expect(cells.first).to_be_visible()
@@ -129,10 +124,22 @@ def _check_runs_view(page, server: ui.Server, runs: dict[str, float], tmp_path: 
     assert shown == pytest.approx(sorted(runs.values()), abs=1e-3)
     box = cells.first.bounding_box()
     assert box and 0 <= box["x"] and box["x"] + box["width"] <= VIEWPORT["width"], "accuracy column off screen"
+    for param in ("model", "modality", "labeled_pct", "protocol"):
+        expect(page.locator(f'[role="gridcell"][col-id="params.`{param}`"]').first).to_be_visible()
+    models = page.locator('[role="gridcell"][col-id="params.`model`"]').all_inner_texts()
+    assert sorted(models) == sorted(n.split()[1] if n.startswith("T") else n.split()[0] for n in runs)
+    for name in runs:  # run names fit their column (no ellipsis)
+        link = page.get_by_role("link", name=name, exact=True)
+        assert link.evaluate("a => a.scrollWidth <= a.clientWidth + 1"), f"{name!r} is cut"
 
     shot = tmp_path / "mlflow-runs-view.png"
     page.screenshot(path=str(shot), full_page=True)
     print(f"\nscreenshot: {shot}")
+
+    # A parent run opens as a model-training run (no GenAI "Evaluations" sidebar).
+    page.get_by_role("link", name=sorted(runs)[0], exact=True).click()
+    expect(page.get_by_text("Overview").first).to_be_visible()
+    expect(page.get_by_text("Evaluations", exact=True)).to_have_count(0)
 
     # A filter the hint prints, through MLflow's own URL state (`searchFilter`).
     page.goto(server.runs_url(search="tags.table = '1'"))
@@ -140,6 +147,18 @@ def _check_runs_view(page, server: ui.Server, runs: dict[str, float], tmp_path: 
     expect(page.get_by_text(f"{len(table1)} matching runs")).to_be_visible()
     for name in runs:
         expect(page.get_by_role("link", name=name, exact=True)).to_have_count(int(name in table1))
+
+
+def test_experiment_is_model_training_with_the_default_view(ui_store, ui_server):
+    """`mlflow.experimentKind` = custom_model_development: MLflow 3's "model training" kind."""
+    import json
+
+    c, exp = ui_store
+    tags = c.get_experiment(exp).tags
+    assert tags[tracking.EXPERIMENT_KIND_TAG] == "custom_model_development"
+    view = json.loads(tags[ui.VIEW_TAG_PREFIX + ui.VIEW_KEY])
+    assert "metrics.`accuracy_mean`" in view["selectedColumns"]
+    assert view["searchFilter"] == ui.GRID_POINTS_ONLY  # fold runs would push table 1 behind "Load more"
 
 
 def _names(c, exp: str, filter_string: str) -> list[str]:
@@ -164,5 +183,5 @@ def test_labeled_pct_param_reads_as_in_the_paper(ui_store):
     c, exp = ui_store
     logged = sorted({r.data.params["labeled_pct"] for r in c.search_runs([exp]) if "labeled_pct" in r.data.params})
     assert _names(c, exp, "params.model = 'svm' and params.labeled_pct = '4'") == [
-        "T1 svm F+T kfold6 4%"], (
+        "T1 svm F+T 4%"], (
         f"labeled_pct is logged as {logged}; log it as f'{{cfg.labeled_pct:g}}' in mrbench/runner.py")
