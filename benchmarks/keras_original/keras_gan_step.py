@@ -2,7 +2,7 @@
 """Time the original-style semi-supervised GAN training iteration in Keras 2.0.9 + Theano.
 
 What this is
-    A transcription, written from the facts in shared/paper/PROTOCOL.md, of the
+    A transcription, written from the facts in docs/PROTOCOL.md, of the
     structure the paper's authors used (Keras 2.0.9, Theano backend): the generator
     and the discriminator are Keras functional ``Model``s; the losses are built on
     ``K.placeholder`` inputs by calling the models on them; one ``Adam(lr=6e-4,

@@ -1,4 +1,4 @@
-"""The paper's headline claims (PROTOCOL.md, last section), checked against this report's cells.
+"""The paper's headline claims (docs/PROTOCOL.md, last section), checked against this report's cells.
 
 Each verdict is one of: holds, partly, does not hold, not measured (a needed cell has no
 finished run), not comparable (the measurement exists but cannot speak to the claim, e.g. a
