@@ -1,5 +1,5 @@
 """The repository is self-contained: every .md file a file names exists in it, and nothing
-points at a folder outside it (../shared, shared/paper) for the protocol or speed notes."""
+points at a folder outside it (a shared folder beside the checkout) for the protocol or speed notes."""
 from __future__ import annotations
 
 import re
@@ -30,8 +30,8 @@ def test_every_named_md_file_exists_in_the_repository():
 
 
 def test_nothing_points_outside_the_repository():
-    bad = [f"{f.relative_to(ROOT)}" for f in _tracked() if f.exists()
-           and re.search(r"\.\./shared|shared/paper", f.read_text(errors="replace"))]
+    outside = re.compile(r"\.\./" + "shared|shared/" + "paper")  # split: this file must not match itself
+    bad = [f"{f.relative_to(ROOT)}" for f in _tracked() if f.exists() and outside.search(f.read_text(errors="replace"))]
     assert bad == []
 
 
