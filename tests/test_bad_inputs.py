@@ -75,7 +75,8 @@ CASES = [
     ("NaN in a time array", "NaN in a time array", 2, "forceTime", "NaN"),
     ("decreasing time array", "decreasing time array", 2, "forceTime", "increasing"),
     ("pickle that runs code", "pickle that runs code", 2, "refused", "posix.system"),
-    ("table-6 pool larger than the fold", ["unlabeled_per_class=960", "labeled_pct=4"], 2, "unlabeled pool asks",
+    ("table-6 pool larger than the fold",  # the smoke profile caps pools; refused where it does not
+     ["unlabeled_per_class=960", "labeled_pct=4", "profile.cap_unlabeled_pool=false"], 2, "unlabeled pool asks",
      "lower unlabeled_per_class"),
 ]
 
