@@ -50,7 +50,8 @@ def data_short(meta: Meta) -> str:
 def method_note(cells: pd.DataFrame) -> str:
     """What every cell means and how the marks are tested: written once, under table 1."""
     return ("Cells: mean accuracy (\\%) $\\pm$ std over folds (folds in parentheses where they differ within a "
-            "table); the row \\textit{paper}: the paper's value; $\\Delta$ = measured $-$ paper; --- = no finished run. "
+            "table); the row \\textit{paper}: the paper's value; $\\Delta$ = measured $-$ paper; "
+            "--- = no finished run. "
             + tex(legend(pd.DataFrame())).replace("$\\dagger$", "$^{\\dagger}$").replace("Marks: *", "Marks: $^{*}$"))
 
 
@@ -103,7 +104,8 @@ def table_latex(cells: pd.DataFrame, layout: Layout, meta: Meta, notes: list[str
 
 def document_latex(cells, layouts, meta: Meta, notes: dict[int, list[str]] | None = None) -> str:
     head = ["% mrbench report: the paper's tables 1-6. Needs \\usepackage{booktabs,graphicx}.",
-            f"% Data: {meta.data_text}.", f"% Store {meta.uri}, experiment {meta.experiment}; compiled {meta.generated}.",
+            f"% Data: {meta.data_text}.",
+            f"% Store {meta.uri}, experiment {meta.experiment}; compiled {meta.generated}.",
             *FIT_MACRO, ""]
     order = sorted(layouts)
     return "\n".join(head + [table_latex(cells, layouts[t], meta, (notes or {}).get(t, []), t == order[0])
