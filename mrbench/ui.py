@@ -539,7 +539,7 @@ def hint(server: Server, kind: str = "ui") -> str:
             "  param columns hidden: 'Columns' above the table adds them)",
             "Filter (the search box above the table), e.g.:",
             *[f"  {f}" for f in FILTER_EXAMPLES],
-            "Each grid point is a parent run; expand it for its per-fold runs.",
+            "Each grid point is a parent run; clear the search box to expand it into its fold runs.",
         ]
     if kind == "server":
         host = server.command[server.command.index("--host") + 1]
