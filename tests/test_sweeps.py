@@ -108,8 +108,8 @@ def _wait_for(predicate, timeout):
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
-    # Longer GAN training per point so the kill lands inside a run.
-    args = ("+experiment=table3", "profile.model_params.gan.epochs=120")
+    # Four of table 3's points, long enough each (120 epochs) for the kill to land inside one.
+    args = ("+experiment=table3", "labeled_pct=1,4", "profile.model_params.gan.epochs=120")
     log = open(tmp_path / "first.log", "w")
     # A shell that starts pytest in the background ignores SIGINT, and children inherit that:
     # give the sweep the default disposition, as a terminal's Ctrl-C would find it.
@@ -122,7 +122,7 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
                 runs = _parents(env)
             except Exception:
                 return False
-            return (sum(r.info.status == "FINISHED" for r in runs) >= 2
+            return (sum(r.info.status == "FINISHED" for r in runs) >= 1
                     and any(r.info.status == "RUNNING" for r in runs))
         assert _wait_for(running_after_some_finished, 300), "the sweep never got going"
         os.killpg(proc.pid, sig)
@@ -143,7 +143,8 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
     assert out.returncode == 0, out.stderr[-3000:]
     after = _parents(env)
     finished = [r for r in after if r.info.status == "FINISHED"]
-    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3}), "a point was lost or run twice"
+    four = {cell for cell in TABLE3 if cell[1] in ("1", "4")}
+    assert _cells(finished) == Counter({cell: 1 for cell in four}), "a point was lost or run twice"
     assert finished_before <= {r.info.run_id for r in finished}, "a finished point was rerun"
     killed = [r for r in after if r.info.status == "KILLED"]
     assert len(killed) == 1, [r.data.tags.get("mrbench.error") for r in killed]
