@@ -237,7 +237,8 @@ class MlflowStore:
 
     # -- recording ---------------------------------------------------------------------
     def record_fold(self, claim: Claim, fold: dict, history: list[dict]) -> None:
-        child = tracking.start_run(self.experiment_id, f"{claim.name} fold {fold['fold_number']}", {
+        of = f"/{fold['n_folds']}" if fold.get("n_folds") else ""  # "fold 1/2", as the terminal counts
+        child = tracking.start_run(self.experiment_id, f"{claim.name} fold {fold['fold_number']}{of}", {
             tracking.RUN_KIND_TAG: "fold", "fold": str(fold["fold"]), "test_group": fold.get("test_group", ""),
             "model": fold.get("model", "")}, parent_id=claim.run_id)
         values = {k: fold[k] for k in ("accuracy", "fit_time", "predict_time", "n_train", "n_labeled", "n_test")

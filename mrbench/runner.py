@@ -238,6 +238,27 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, store) -> str:
     return f"{what}; estimated {per_fold * n_folds / 60:.1f} min (from {n} finished run(s) in the store)"
 
 
+def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, progress_stream) -> list:
+    """Evaluate every fold, recording each in the store as it completes."""
+    make_estimator = functools.partial(build_estimator, OmegaConf.to_container(cfg.model, resolve=True))
+    batch = batching_applies(probe, cfg.batch_folds, cfg.device, folds)
+    jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(folds))
+    _say(progress_stream, _plan(cfg, model_name, len(folds), store))
+    progress = Progress(claim.name, len(folds), stream=progress_stream)
+    progress.start()
+    records = []
+    try:
+        for rec in evaluate(make_estimator, X, y, folds, batch=batch, jobs=jobs, progress=progress,
+                            context={"labeled_pct": float(cfg.labeled_pct), "seed": int(cfg.seed)}):
+            records.append(rec)
+            store.record_fold(claim, {**rec.summary(), "model": model_name, "n_folds": len(folds)}, rec.history)
+            progress.end_fold(rec.accuracy)
+    except Exception as exc:
+        exc.mrbench_records = records  # the folds that did finish, for the failure's summary
+        raise
+    return records
+
+
 def open_store(cfg: DictConfig):
     """The results store this grid point records in (checked: a broken store stops here)."""
     from mrbench.mlflow_store import MlflowStore
@@ -282,34 +303,24 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
     if isinstance(claim, (Finished, Busy)):
         return _skipped(claim, cfg, store, key)
 
-    make_estimator = functools.partial(build_estimator, OmegaConf.to_container(cfg.model, resolve=True))
-    batch = batching_applies(probe, cfg.batch_folds, cfg.device, folds)
-    jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(folds))
-    _say(progress_stream, _plan(cfg, model_name, len(folds), store))
-    progress = Progress(name, len(folds), stream=progress_stream)
-    progress.start()
     records = []
-    try:
-        for rec in evaluate(make_estimator, X, y, folds, batch=batch, jobs=jobs, progress=progress,
-                            context={"labeled_pct": float(cfg.labeled_pct), "seed": int(cfg.seed)}):
-            records.append(rec)
-            store.record_fold(claim, {**rec.summary(), "model": model_name}, rec.history)
-            progress.end_fold(rec.accuracy)
+    try:  # from the claim on, any way out records the point: finished, failed or killed
+        records = _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, progress_stream)
+        accs = [r.accuracy for r in records]
+        wall = time.perf_counter() - t0
+        metrics = {"accuracy_mean": float(np.mean(accs)), "accuracy_std": float(np.std(accs)),
+                   "n_folds": len(accs), "fit_time_mean": float(np.mean([r.fit_time for r in records])),
+                   "predict_time_mean": float(np.mean([r.predict_time for r in records])), "wall_time": wall}
+        with tempfile.TemporaryDirectory() as tmp:
+            store.finish(claim, metrics, run_artifacts.write(Path(tmp), cfg, name, records, y, groups))
     except KeyboardInterrupt:
         store.kill(claim, "interrupted (SIGINT) before it finished; rerun")
         raise
     except Exception as exc:  # recorded, then re-raised for the caller to decide
         reason = f"{type(exc).__name__}: {exc}"
         store.fail(claim, reason)
-        exc.mrbench_result = RunResult(claim.run_id, name, [r.accuracy for r in records], status="FAILED",
+        done = getattr(exc, "mrbench_records", records)
+        exc.mrbench_result = RunResult(claim.run_id, name, [r.accuracy for r in done], status="FAILED",
                                        error=reason, wall_time=time.perf_counter() - t0, key=key)
         raise
-
-    accs = [r.accuracy for r in records]
-    wall = time.perf_counter() - t0
-    metrics = {"accuracy_mean": float(np.mean(accs)), "accuracy_std": float(np.std(accs)), "n_folds": len(accs),
-               "fit_time_mean": float(np.mean([r.fit_time for r in records])),
-               "predict_time_mean": float(np.mean([r.predict_time for r in records])), "wall_time": wall}
-    with tempfile.TemporaryDirectory() as tmp:
-        store.finish(claim, metrics, run_artifacts.write(Path(tmp), cfg, name, records, y, groups))
     return RunResult(claim.run_id, name, accs, wall_time=wall, key=key)
