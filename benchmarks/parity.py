@@ -10,6 +10,12 @@ folds and the Nadeau-Bengio corrected one (folds of one seed share training rows
 
     python -m benchmarks.parity --original /path/to/mr-gan --model svm --labeled-pct 4 --seeds 0 1 2
     python -m benchmarks.parity --original /path/to/mr-gan --model gan --epochs 10 --seeds 0
+
+``--gan-params key=value ...`` adds a second mrbench GAN with those parameters (the original's
+options ``adam_steps=shared``, ``labeled_tail=first``), paired with the default one on the same
+folds (differences variant - mrbench); ``--original none`` leaves the authors' model out:
+
+    python -m benchmarks.parity --original none --model gan --epochs 10 --gan-params adam_steps=shared
 """
 from __future__ import annotations
 
@@ -37,12 +43,34 @@ def load_data(modality: str, cache_dir: str | None, seed: int = 0):
     return X, np.asarray(windows.y), np.asarray(windows.groups)
 
 
-def mrbench_arms(model: str, epochs: int, seed: int) -> dict:
-    """mrbench's model from its grid config (and, for the SVM, gamma='auto' to isolate (b))."""
+def parse_params(pairs) -> dict:
+    """``["key=value", ...]`` -> dict, each value read as YAML (``3`` an int, ``shared`` a str)."""
+    import yaml
+
+    out = {}
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--gan-params wants key=value, got {pair!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def variant_name(params: dict) -> str:
+    return "mrbench_" + "_".join(f"{k}_{v}" for k, v in params.items())
+
+
+def mrbench_arms(model: str, epochs: int, seed: int, gan_params: dict | None = None) -> dict:
+    """mrbench's model from its grid config (and, for the SVM, gamma='auto' to isolate (b);
+    for the GAN with ``gan_params``, a second GAN with those parameters, same seed)."""
     cfg = OmegaConf.load(ROOT / "conf" / "model" / f"{model}.yaml")
     if model == "svm":
         return {"mrbench": instantiate(cfg), "mrbench_gamma_auto": instantiate(cfg, gamma="auto")}
-    return {"mrbench": instantiate(cfg, epochs=epochs, random_state=seed, device="cpu")}
+    arms = {"mrbench": instantiate(cfg, epochs=epochs, random_state=seed, device="cpu")}
+    if gan_params:
+        arms[variant_name(gan_params)] = instantiate(
+            cfg, epochs=epochs, random_state=seed, device="cpu", **gan_params)
+    return arms
 
 
 def fit_mrbench(est, X, y, fold) -> tuple[float, float]:
@@ -86,9 +114,10 @@ def labeled_tail(labeled_pct: float, n_train: int = 6000) -> int:
 
 
 def run(original, model="svm", modality="force_temperature", labeled_pct=4.0, seeds=(0,),
-        epochs=10, cache_dir=".cache/mrbench", threads=1, log=print) -> dict:
+        epochs=10, cache_dir=".cache/mrbench", threads=1, log=print, gan_params=None) -> dict:
     """Per-fold accuracies of both sides and the paired summary. ``threads`` pins torch and
-    OpenBLAS for both (accuracy does not depend on it; a shared machine runs faster so)."""
+    OpenBLAS for both (accuracy does not depend on it; a shared machine runs faster so).
+    ``original`` None or 'none': mrbench's arms only; ``gan_params``: see ``mrbench_arms``."""
     import torch
 
     from mrbench.original.models import OriginalGAN, OriginalSVM
@@ -96,33 +125,47 @@ def run(original, model="svm", modality="force_temperature", labeled_pct=4.0, se
 
     if threads:
         torch.set_num_threads(int(threads))
-    theirs = OriginalSVM(original=original, threads=threads) if model == "svm" else \
-        OriginalGAN(original=original, epochs=epochs, threads=threads)
-    theirs.check_ready()
+    if model == "svm" and gan_params:
+        raise ValueError("gan_params apply to --model gan only")
+    if original in (None, "", "none"):
+        theirs = None
+    else:
+        theirs = OriginalSVM(original=original, threads=threads) if model == "svm" else \
+            OriginalGAN(original=original, epochs=epochs, threads=threads)
+        theirs.check_ready()
     X, y, groups = load_data(modality, cache_dir)
     rows = []
     for seed in seeds:
         for fold in make_folds(y, groups, "kfold6", labeled_pct, seed):
             row = {"seed": seed, "fold": fold.index}
-            out = theirs.evaluate_fold(X[fold.train], y[fold.train], X[fold.test], y[fold.test],
-                                       labeled_pct=labeled_pct, seed=1000 * seed + fold.index)
-            row["original"], row["original_fit_s"] = out["accuracy"], out["fit_time"]
-            for name, est in mrbench_arms(model, epochs, seed).items():
+            if theirs is not None:
+                out = theirs.evaluate_fold(X[fold.train], y[fold.train], X[fold.test],
+                                           y[fold.test], labeled_pct=labeled_pct,
+                                           seed=1000 * seed + fold.index)
+                row["original"], row["original_fit_s"] = out["accuracy"], out["fit_time"]
+            for name, est in mrbench_arms(model, epochs, seed, gan_params).items():
                 row[name], row[f"{name}_fit_s"] = fit_mrbench(est, X, y, fold)
             rows.append(row)
             log("  " + "  ".join(f"{k} {v:.4f}" if isinstance(v, float) else f"{k} {v}"
                                  for k, v in row.items()))
     arms = [k for k in rows[0] if k not in ("seed", "fold", "original") and not k.endswith("_s")]
-    summary = {"original": float(np.mean([r["original"] for r in rows]))}
+    summary = {} if theirs is None else {"original": float(np.mean([r["original"] for r in rows]))}
+
+    def paired(d) -> dict:
+        return {"mean": float(np.mean(d)), "ci95_t": interval(d),
+                "ci95_nadeau_bengio": interval(d, ratio=1 / 5), "folds": len(d),
+                "per_fold": [float(v) for v in d]}
+
     for arm in arms:
-        d = [r["original"] - r[arm] for r in rows]
         summary[arm] = float(np.mean([r[arm] for r in rows]))
-        summary[f"original_minus_{arm}"] = {
-            "mean": float(np.mean(d)), "ci95_t": interval(d),
-            "ci95_nadeau_bengio": interval(d, ratio=1 / 5), "folds": len(d)}
+        if theirs is not None:
+            summary[f"original_minus_{arm}"] = paired([r["original"] - r[arm] for r in rows])
+    if gan_params:
+        arm = variant_name(gan_params)
+        summary[f"{arm}_minus_mrbench"] = paired([r[arm] - r["mrbench"] for r in rows])
     return {"model": model, "modality": modality, "labeled_pct": labeled_pct,
             "seeds": list(seeds), "epochs": epochs if model == "gan" else None,
-            "rows": rows, "summary": summary}
+            "gan_params": gan_params or {}, "rows": rows, "summary": summary}
 
 
 def main(argv=None) -> int:
@@ -132,7 +175,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.parity",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--original", default=os.environ.get("MRBENCH_ORIGINAL"),
-                    help="your clone of mr-gan (default $MRBENCH_ORIGINAL)")
+                    help="your clone of mr-gan (default $MRBENCH_ORIGINAL); 'none': mrbench only")
     ap.add_argument("--model", choices=("svm", "gan"), default="svm")
     ap.add_argument("--modality", default="force_temperature")
     ap.add_argument("--labeled-pct", type=float, default=4.0)
@@ -140,6 +183,8 @@ def main(argv=None) -> int:
     ap.add_argument("--epochs", type=int, default=10, help="GAN epochs, both sides")
     ap.add_argument("--cache-dir", default=".cache/mrbench")
     ap.add_argument("--threads", type=int, default=1, help="torch and OpenBLAS threads, both sides")
+    ap.add_argument("--gan-params", nargs="+", default=None, metavar="KEY=VALUE",
+                    help="a second mrbench GAN with these parameters, paired with the default")
     ap.add_argument("--output", default=None, help="JSON (default reports/parity_<model>.json)")
     ap.add_argument("--known", action="store_true",
                     help="print the sizes of differences (a) and (c) and exit (runs nothing)")
@@ -155,13 +200,15 @@ def main(argv=None) -> int:
         return 0
     t0 = time.time()
     res = run(a.original, a.model, a.modality, a.labeled_pct, a.seeds, a.epochs, a.cache_dir,
-              a.threads, log=lambda s: print(s, flush=True))
+              a.threads, log=lambda s: print(s, flush=True),
+              gan_params=parse_params(a.gan_params))
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
                 .splitlines() if ln.startswith("model name")), platform.processor())
     res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": cpu,
                       "cores": os.cpu_count(), "seconds": time.time() - t0}
     for k, v in res["summary"].items():
         if isinstance(v, dict):
+            print(f"{k}: per fold " + " ".join(f"{100 * x:+.2f}" for x in v["per_fold"]))
             print(f"{k}: mean {100 * v['mean']:+.2f} points over {v['folds']} folds; 95 % t "
                   f"[{100 * v['ci95_t'][0]:+.2f}, {100 * v['ci95_t'][1]:+.2f}], Nadeau-Bengio "
                   f"[{100 * v['ci95_nadeau_bengio'][0]:+.2f}, "

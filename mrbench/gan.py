@@ -107,9 +107,21 @@ class GANClassifier(NetClassifierBase):
     feature_layer : int, default=-1
         Discriminator hidden layer whose batch mean the generator matches, Python-indexed
         (paper: -1, the last 250-unit layer).
-    unlabeled_pool : {'all'}, default='all'
-        Deprecated, kept so existing configs instantiate: every training row is unlabeled
-        data (the paper). Table 6 is expressed through ``iterations_per_epoch``.
+    adam_steps : {'per_network', 'shared'}, default='per_network'
+        Adam's bias-correction counter. 'per_network': each network counts its own steps
+        (t = i at training iteration i), as two optimizers do; the paper describes Adam for
+        both networks and nothing more. 'shared': the authors' code, one Keras Adam whose
+        ``iterations`` counter both networks' updates advance, so the discriminator's
+        correction runs at t = 2i - 1 and the generator's at t = 2i (a step up to ~1.4x
+        larger over the first epochs, ~1 by epoch 50; README "Parity with the original", (a)).
+    labeled_tail : {'all', 'first'}, default='all'
+        How an epoch's labeled draws are filled when the L labeled rows do not divide them
+        (``iterations_per_epoch * batch_size`` draws, r = draws mod L). 'all': whole
+        permutations of the labeled rows, the last cut at the epoch's end, so the incomplete
+        pass is drawn from all labeled rows (the paper's "random permutations"). 'first': the
+        authors' code, whose last pass is a permutation of only the first r labeled rows in
+        their order, which is by material; here the labeled rows are ordered by class (stable,
+        within a class as given). README "Parity with the original", (c).
     precision : {'float32', 'bfloat16'}, default='float32'
         'bfloat16' runs the matmuls from bf16 copies of float32 master weights; losses,
         batch-norm statistics and Adam stay float32.
@@ -166,13 +178,14 @@ class GANClassifier(NetClassifierBase):
         "iterations_per_epoch": [Interval(Integral, 1, None, closed="left"), None],
         "unlabeled_weight": [Interval(Real, 0, None, closed="left")],
         "feature_layer": [Interval(Integral, None, None, closed="neither")],
-        "unlabeled_pool": [StrOptions({"all"})],
+        "adam_steps": [StrOptions({"per_network", "shared"})],
+        "labeled_tail": [StrOptions({"all", "first"})],
     }
 
     def __init__(self, *, noise_dim=100, gen_hidden=(500, 500), gen_bn_eps=2e-5,
                  gen_bn_momentum=0.9, disc_hidden=(1000, 500, 250, 250, 250), batch_size=50,
                  iterations_per_epoch=None, unlabeled_weight=1.0, feature_layer=-1,
-                 unlabeled_pool="all", precision="float32", input_noise_std=0.3,
+                 adam_steps="per_network", labeled_tail="all", precision="float32", input_noise_std=0.3,
                  hidden_noise_std=0.5, learning_rate=6e-4, beta1=0.5, beta2=0.999,
                  adam_epsilon=1e-8, epochs=100, random_state=None, device="auto", verbose=False):
         self._store_init_arguments(locals())
@@ -190,6 +203,47 @@ class GANClassifier(NetClassifierBase):
                 f"({n_layers} layers): use -{n_layers}..{n_layers - 1}."
             )
         return _GANStep(self, data, n_classes, init_gen, rng, device)
+
+
+# ----------------------------------------------------------------------------- original's options
+
+
+def _zero_step(opt: torch.optim.Optimizer) -> None:
+    """One Adam step with zero gradients: torch creates the state (step 1, zero moments) and the
+    parameters do not move (the update is 0 / (0 + eps) = 0), so the next step runs at t = 2."""
+    params = [p for group in opt.param_groups for p in group["params"]]
+    for p in params:
+        p.grad = torch.zeros_like(p)
+    opt.step()
+    for p in params:
+        p.grad = None
+
+
+def _advance_step(opt: torch.optim.Optimizer) -> None:
+    """Advance every parameter's Adam counter by one more: with a step after each of its own, a
+    network's bias correction skips every other t, the other network's steps on one counter."""
+    for state in opt.state.values():
+        if torch.is_tensor(state["step"]):
+            state["step"].add_(1)
+        else:
+            state["step"] += 1
+
+
+def first_tail_positions(order: torch.Tensor, total: int, generator: torch.Generator,
+                         device: torch.device) -> torch.Tensor:
+    """``[M, total]`` positions into L labeled rows, as the authors' code fills an epoch: whole
+    permutations of all L, then a permutation of the first r = total mod L rows of ``order``
+    (``[M, L]`` positions; the class-sorted order), not of all L."""
+    M, L = order.shape
+    full, r = divmod(int(total), L)
+    parts = []
+    if full:
+        keys = torch.rand(M, full, L, generator=generator, device=device)
+        parts.append(keys.argsort(dim=-1).reshape(M, full * L))
+    if r:
+        keys = torch.rand(M, r, generator=generator, device=device)
+        parts.append(order[:, :r].gather(1, keys.argsort(dim=-1)))
+    return torch.cat(parts, dim=1)
 
 
 # ----------------------------------------------------------------------------- one step
@@ -219,6 +273,13 @@ class _GANStep(TrainingStep):
         self.classifier = self.disc
         self.d_opt, self.g_opt = adam(self.disc.parameters(), gan, device), adam(
             self.gen.parameters(), gan, device)
+        self.shared_adam = gan.adam_steps == "shared"
+        if self.shared_adam:  # G's first real step then runs at t = 2
+            _zero_step(self.g_opt)
+        # 'first': positions into data.labeled ordered by class (stable), whose first r fill
+        # the tail; None: the tail is a fresh permutation of all labeled rows.
+        self.lab_order = (data.codes.sort(dim=1, stable=True).indices
+                          if gan.labeled_tail == "first" else None)
         self.precision = TrainingPrecision((self.disc, self.gen), gan.precision)
         self.feature_layer = int(gan.feature_layer)
         self.unlabeled_weight = gan.unlabeled_weight
@@ -236,7 +297,10 @@ class _GANStep(TrainingStep):
         orders (the D batch and the G batch) over all training rows."""
         M, iters, B, data = self.data.n_models, self.iterations, self.batch, self.data
         total = iters * B
-        lab_pos = epoch_positions(M, data.labeled.shape[1], total, self.rng, self.device)
+        if self.lab_order is None:
+            lab_pos = epoch_positions(M, data.labeled.shape[1], total, self.rng, self.device)
+        else:
+            lab_pos = first_tail_positions(self.lab_order, total, self.rng, self.device)
         rows_lab = data.labeled.gather(1, lab_pos).view(M, iters, B)
         self.y_epoch = data.codes.gather(1, lab_pos).view(M, iters, B)
         n_pool = data.train.shape[1]
@@ -260,6 +324,8 @@ class _GANStep(TrainingStep):
         self.d_opt.zero_grad(set_to_none=True)
         d_loss.sum().backward()
         self.d_opt.step()
+        if self.shared_adam:
+            _advance_step(self.d_opt)
         self.precision.refresh(disc)
         # Gradients flow through D to G; D's weights get none.
         z = torch.randn(self.zshape, generator=rng, device=x_real.device)
@@ -271,6 +337,8 @@ class _GANStep(TrainingStep):
         self.g_opt.zero_grad(set_to_none=True)
         g_loss.sum().backward()
         self.g_opt.step()
+        if self.shared_adam:
+            _advance_step(self.g_opt)
         self.precision.refresh(gen)
         with torch.no_grad():
             return (torch.stack([d_loss, sup, unsup, g_loss]).detach(),

@@ -164,7 +164,8 @@ def test_defaults_are_the_papers():
     assert (p["input_noise_std"], p["hidden_noise_std"]) == (0.3, 0.5)
     assert (p["learning_rate"], p["beta1"], p["batch_size"], p["epochs"]) == (6e-4, 0.5, 50, 100)
     assert (p["gen_bn_eps"], p["gen_bn_momentum"], p["unlabeled_weight"]) == (2e-5, 0.9, 1.0)
-    assert p["iterations_per_epoch"] is None and p["unlabeled_pool"] == "all"
+    assert p["iterations_per_epoch"] is None and "unlabeled_pool" not in p
+    assert (p["adam_steps"], p["labeled_tail"]) == ("per_network", "all")  # the paper's method
 
 
 def test_fit_history_eval_set_and_label_encoding():
@@ -237,8 +238,8 @@ def test_bad_input_errors_name_the_problem(make, match):
 
 def test_bad_parameters_and_wrong_width_at_predict():
     X, _, y_semi = _blobs()
-    with pytest.raises(ValueError, match="unlabeled_pool"):
-        GANClassifier(unlabeled_pool="some", **SMALL).fit(X, y_semi)
+    with pytest.raises(ValueError, match="adam_steps"):
+        GANClassifier(adam_steps="global", **SMALL).fit(X, y_semi)
     with pytest.raises(ValueError, match="precision"):
         GANClassifier(precision="float16", **SMALL).fit(X, y_semi)
     gan = GANClassifier(random_state=0, **{**SMALL, "epochs": 1}).fit(X, y_semi)

@@ -36,7 +36,8 @@ BAD = {
         "iterations_per_epoch": 0,
         "unlabeled_weight": -1.0,
         "feature_layer": 1.5,
-        "unlabeled_pool": "marked",
+        "adam_steps": "one",
+        "labeled_tail": "last",
     },
     MLPClassifier: {**SHARED_BAD, "hidden": [16, -4], "loss": "hinge"},
 }
