@@ -151,3 +151,16 @@ def test_the_options_change_training_and_the_defaults_do_not():
     assert np.array_equal(proba[None], proba[("labeled_tail", "all")])
     assert not np.allclose(proba[None], proba[("adam_steps", "shared")])
     assert not np.allclose(proba[None], proba[("labeled_tail", "first")])
+
+
+def test_parity_gan_params_make_a_second_gan_with_the_same_seed():
+    from benchmarks import parity
+
+    params = parity.parse_params(["adam_steps=shared", "epochs=3"])
+    assert params == {"adam_steps": "shared", "epochs": 3}
+    with pytest.raises(SystemExit, match="key=value"):
+        parity.parse_params(["adam_steps"])
+    arms = parity.mrbench_arms("gan", 2, 5, {"labeled_tail": "first"})
+    assert list(arms) == ["mrbench", "mrbench_labeled_tail_first"]
+    a, b = arms.values()
+    assert (a.labeled_tail, b.labeled_tail, b.random_state, b.epochs) == ("all", "first", 5, 2)
