@@ -185,9 +185,10 @@ class GANClassifier(NetClassifierBase):
     def __init__(self, *, noise_dim=100, gen_hidden=(500, 500), gen_bn_eps=2e-5,
                  gen_bn_momentum=0.9, disc_hidden=(1000, 500, 250, 250, 250), batch_size=50,
                  iterations_per_epoch=None, unlabeled_weight=1.0, feature_layer=-1,
-                 adam_steps="per_network", labeled_tail="all", precision="float32", input_noise_std=0.3,
-                 hidden_noise_std=0.5, learning_rate=6e-4, beta1=0.5, beta2=0.999,
-                 adam_epsilon=1e-8, epochs=100, random_state=None, device="auto", verbose=False):
+                 adam_steps="per_network", labeled_tail="all", precision="float32",
+                 input_noise_std=0.3, hidden_noise_std=0.5, learning_rate=6e-4, beta1=0.5,
+                 beta2=0.999, adam_epsilon=1e-8, epochs=100, random_state=None, device="auto",
+                 verbose=False):
         self._store_init_arguments(locals())
 
     def __sklearn_tags__(self):
