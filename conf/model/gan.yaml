@@ -18,3 +18,7 @@ iterations_per_epoch: null
 unlabeled_weight: 1.0
 feature_layer: -1
 precision: float32
+# The authors' code differs in two ways (README, Parity with the original); their behaviour:
+# adam_steps=shared (one Adam counter for both networks), labeled_tail=first.
+adam_steps: per_network
+labeled_tail: all
