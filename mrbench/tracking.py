@@ -256,11 +256,6 @@ def log_metrics(run_id: str, metrics: dict[str, float], step: int = 0, *, curves
                            tags=[RunTag(k, v) for k, v in (tags or {}).items()] if i == 0 else [])
 
 
-def log_curves(run_id: str, history: list[dict]) -> None:
-    """Per-epoch curves (losses, accuracies) with step = epoch."""
-    log_metrics(run_id, {}, curves=history)
-
-
 def start_run(exp_id: str, name: str, tags: dict[str, str], parent_id: str | None = None) -> str:
     all_tags = dict(tags)
     all_tags[HOST_TAG] = socket.gethostname()
@@ -270,11 +265,6 @@ def start_run(exp_id: str, name: str, tags: dict[str, str], parent_id: str | Non
         all_tags["mlflow.parentRunId"] = parent_id
     run = client().create_run(exp_id, run_name=name, tags=all_tags)
     return run.info.run_id
-
-
-def heartbeat(run_id: str) -> None:
-    """Mark a run as still alive, so workers on other hosts can tell it from a dead one."""
-    client().set_tag(run_id, HEARTBEAT_TAG, str(int(time.time())))
 
 
 def end_run(run_id: str, status: str = "FINISHED", error: str | None = None) -> None:
@@ -338,6 +328,6 @@ def mark_killed(run, reason: str) -> None:
 
 __all__ = [
     "RunStatus", "init_store", "experiment_id", "tracking_uri", "client", "StoreCallback",
-    "flatten", "log_params", "log_metrics", "log_curves", "start_run", "end_run", "find_runs",
-    "is_orphaned", "mark_killed", "heartbeat", "record_outcome", "read_outcomes",
+    "flatten", "log_params", "log_metrics", "start_run", "end_run", "find_runs",
+    "is_orphaned", "mark_killed", "record_outcome", "read_outcomes",
 ]
