@@ -10,7 +10,7 @@ DATA_ROOT ?=
 PYTEST_ARGS ?=
 BENCH_ARGS ?=
 
-.PHONY: install test tables report ui server bench clean browser jemalloc original-env
+.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ install: $(STAMP)
 # Debian's Chromium for the browser test (never a downloaded browser).
 browser:
 	@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null)
+
+# Checks kept out of `make test` for time (the server claim race, the end-to-end SIGKILL resume).
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
 # pdflatex for the tables.tex compile test (Debian's TeX Live, base + recommended: booktabs).
 test: $(STAMP) browser

@@ -104,5 +104,6 @@ def mlflow_server(tmp_path, empty_store_file):
     proc.wait(timeout=30)
 
 
+@pytest.mark.slow  # ~60 s (a server and 8 spawned workers): `make test-slow`; the SQLite race runs by default
 def test_eight_starters_through_a_server_never_run_a_point_twice(mlflow_server):
     _check(mlflow_server, _race(mlflow_server))

@@ -106,7 +106,9 @@ def _wait_for(predicate, timeout):
     return False
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+# SIGKILL (a dead process's run found and rerun) is also covered in-process by test_runner's
+# dead-pid case; the end-to-end version is slow (`make test-slow`).
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGKILL, marks=pytest.mark.slow), signal.SIGINT])
 def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
     # Four of table 3's points, long enough each (120 epochs) for the kill to land inside one.
     args = ("+experiment=table3", "labeled_pct=1,4", "profile.model_params.gan.epochs=120")
