@@ -275,3 +275,17 @@ def test_the_noise_generator_is_part_of_a_grid_points_key(make_cfg, monkeypatch)
     assert keys["kernel"] != keys["torch.randn"]
     monkeypatch.undo()
     assert provenance.noise_generator("cuda:0") == "torch.randn"  # the kernel is CPU-only
+
+
+def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
+    import io
+
+    out = io.StringIO()
+    runner.run(make_cfg("model=svm", "labeled_pct=50"), model_name="svm", progress_stream=out)
+    first = out.getvalue()
+    assert "loading data: simulated" in first and "loaded 72 touches" in first
+    assert "profile smoke: 2 fold(s) of svm" in first and "no estimate yet" in first
+    assert first.index("loading data") < first.index("profile smoke") < first.index("fold 1/2 accuracy")
+    out = io.StringIO()
+    runner.run(make_cfg("model=svm", "labeled_pct=4"), model_name="svm", progress_stream=out)
+    assert "estimated" in out.getvalue() and "from 1 finished run(s) in the store" in out.getvalue()
