@@ -51,15 +51,22 @@ def table_overrides(table: int, profile: str, extra: list[str] = ()) -> list[str
     return [f"+experiment=table{table}", f"profile={profile}", *extra]
 
 
-def jobs(overrides: list[str]) -> list[list[str]]:
-    """Each job's override list for a multirun with these command-line overrides."""
+def _base(overrides: list[str]) -> DictConfig:
+    """The sweep's config without its swept values, Hydra's own node included."""
     from hydra import compose
 
     with _hydra():
-        cfg = compose(config_name="config", overrides=[o for o in overrides if not _is_sweep(o)],
-                      return_hydra_config=True)
-        params = OmegaConf.to_container(cfg.hydra.sweeper.params or {}, resolve=False)
-    return _split(params, overrides)
+        return compose(config_name="config", overrides=[o for o in overrides if not _is_sweep(o)],
+                       return_hydra_config=True)
+
+
+def _jobs_of(base: DictConfig, overrides: list[str]) -> list[list[str]]:
+    return _split(OmegaConf.to_container(base.hydra.sweeper.params or {}, resolve=False), overrides)
+
+
+def jobs(overrides: list[str]) -> list[list[str]]:
+    """Each job's override list for a multirun with these command-line overrides."""
+    return _jobs_of(_base(overrides), overrides)
 
 
 def _is_sweep(override: str) -> bool:
@@ -81,17 +88,14 @@ class GridPoint:
 
 def points(overrides: list[str]) -> list[GridPoint]:
     """The grid points of a multirun, composed as its jobs would be, with their keys."""
-    from hydra import compose
-
     from mrbench.runner import prepare, run_key
 
     out = []
     with _hydra():
-        fixed = [o for o in overrides if not _is_sweep(o)]
-        base = compose(config_name="config", overrides=fixed, return_hydra_config=True)
+        base = _base(overrides)
         default_model = str(base.hydra.runtime.choices.get("model"))
         composed: dict[tuple[str, ...], DictConfig] = {}
-        for job in jobs(overrides):
+        for job in _jobs_of(base, overrides):
             chosen = dict(o.lstrip("+").partition("=")[::2] for o in job)
             model_name = chosen.get("model", default_model)
             cfg = prepare(_compose_job(job, composed), model_name)

@@ -17,6 +17,13 @@ def _fmt(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
+def grid_prefix() -> str:
+    """`[grid n/N] ` inside a sweep (the job number and total the launcher exported), else ''."""
+    num = os.environ.get("MRBENCH_GRID_NUM")
+    total = os.environ.get("MRBENCH_GRID_TOTAL")
+    return f"[grid {int(num) + 1}/{total}] " if num is not None and total else ""
+
+
 class Progress:
     """Prints where a grid point is; `epoch_callback` plugs into the neural models' fit."""
 
@@ -29,9 +36,7 @@ class Progress:
         self.t0 = time.perf_counter()
         self._fold_t0 = self.t0
         self._last_line = 0.0
-        num = os.environ.get("MRBENCH_GRID_NUM")
-        total = os.environ.get("MRBENCH_GRID_TOTAL")
-        self.prefix = f"[grid {int(num) + 1}/{total}] " if num is not None and total else ""
+        self.prefix = grid_prefix()
 
     def _write(self, text: str, end: str = "\n") -> None:
         self.stream.write(text + end)

@@ -23,7 +23,7 @@ from mrbench import fingerprints, provenance, run_artifacts, tracking
 from mrbench.code_keys import code_key
 from mrbench.config import ConfigError, validate
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
-from mrbench.progress import Progress
+from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
 from mrbench.results_store import Busy, Finished
 
@@ -207,14 +207,7 @@ def _skipped(found, cfg, store, key: str) -> RunResult:
 def _say(stream, text: str) -> None:
     import sys
 
-    print(f"{_grid_prefix()}{text}", file=stream or sys.stderr, flush=True)
-
-
-def _grid_prefix() -> str:
-    import os
-
-    num, total = os.environ.get("MRBENCH_GRID_NUM"), os.environ.get(tracking.GRID_TOTAL_ENV)
-    return f"[grid {int(num) + 1}/{total}] " if num is not None and total else ""
+    print(f"{grid_prefix()}{text}", file=stream or sys.stderr, flush=True)
 
 
 def _data_words(cfg: DictConfig) -> str:
