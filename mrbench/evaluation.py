@@ -154,7 +154,7 @@ def parallel_folds(est, choice, n_folds: int) -> int:
     if choice is None:
         return 1
     if str(choice) == "auto":
-        if _batchable(est) or is_fold_evaluator(est) or hasattr(est, "fit_folds"):
+        if hasattr(est, "fit_folds") or is_fold_evaluator(est):
             return 1
         return max(1, min(n_folds, os.cpu_count() or 1))
     return max(1, int(choice))
