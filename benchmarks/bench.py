@@ -34,8 +34,13 @@ from benchmarks.flops import PAPER, TINY, flops_per_iteration, step_matmuls
 from benchmarks.machine import machine_info
 from benchmarks.original_timing import compare_with_original, time_original_epoch
 from benchmarks.projection import project
+from benchmarks.roofline import parameter_counts, roofline
+from mrbench.cpu import bf16_path
 from benchmarks.summary import report
 from benchmarks.workers import JEMALLOC, ROOT
+
+
+STACKED_FOLDS = 2  # quick's 6-fold cells; what one make-tables process would stack
 
 
 def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, svm=True,
@@ -83,6 +88,15 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
                 log(f"  repeat {r + 1}/{repeats} {dt:8s} 2 procs x 1 thread "
                     f"{1e3 * pair_samples[dt][-1]:8.2f} ms/iter per model; "
                     f"1 proc x 2 threads {1e3 * two:8.2f}")
+    stacked = {dt: [] for dt in dtypes}
+    if not cuda:  # the folds of a grid point as one stacked model vs one model at a time, one thread
+        for r in range(repeats):
+            for dt in dtypes:
+                spec, use_je = variants[f"optimised_{dt}"]
+                t = workers.run_one({**spec, "n_models": STACKED_FOLDS}, use_je)["seconds"] / iterations
+                stacked[dt].append(t / STACKED_FOLDS)
+                log(f"  repeat {r + 1}/{repeats} {dt:8s} {STACKED_FOLDS} folds stacked, 1 thread "
+                    f"{1e3 * stacked[dt][-1]:8.2f} ms/iter per model")
     matmuls = step_matmuls(**shape)
     peak = workers.run_one({"task": "peak", "device": device, "matmuls": matmuls,
                             "threads": None if cuda else 1,
@@ -92,11 +106,13 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
         peak2 = workers.run_one({"task": "peak", "device": device, "matmuls": matmuls,
                                  "threads": 2, "seconds_per_shape": 0.25})
     flops = flops_per_iteration(**shape)
+    state_bytes = 16 * sum(parameter_counts(**shape).values())  # weights, gradients, two moments
+    bandwidth = workers.run_one({"task": "bandwidth", "bytes": state_bytes, "threads": None if cuda else 1})
     best = {k: min(v) for k, v in samples.items()}
     res = {"machine": machine, "device": device, "shape": shape,
            "iterations_measured": iterations, "iterations_per_epoch": full_epoch,
-           "repeats": repeats, "flops_per_iteration": flops,
-           "variants": {}}
+           "repeats": repeats, "flops_per_iteration": flops, "bandwidth": bandwidth,
+           "bf16_path": bf16_path(), "variants": {}}
     for name, v in samples.items():
         s = best[name]
         res["variants"][name] = {
@@ -110,6 +126,11 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
             v = res["variants"][name]
             v["matmul_peak_gflops"] = peak[dt]["step_matmul_gflops"]
             v["fraction_of_matmul_peak"] = v["achieved_gflops"] / v["matmul_peak_gflops"]
+    res["roofline"] = roofline(res)
+    if any(stacked.values()):
+        res["fold_batching"] = {dt: {"folds": STACKED_FOLDS, "single_ms_per_iter": 1e3 * best[f"optimised_{dt}"],
+                                     "stacked_ms_per_model_iter": 1e3 * min(v),
+                                     "samples": [1e3 * x for x in v]} for dt, v in stacked.items() if v}
     res["matmul_peak"] = {"threads_1" if not cuda else "device": peak}
     if peak2:
         res["matmul_peak"]["threads_2"] = peak2

@@ -1,6 +1,8 @@
 """The bench's printed report: one line per variant, speed-ups, peaks, projections."""
 from __future__ import annotations
 
+from mrbench.bench_record import USEFUL_SPEEDUP
+
 
 def _fmt_h(s):
     return f"{s / 3600:.1f} h" if s >= 3600 else f"{s / 60:.1f} min"
@@ -24,6 +26,19 @@ def report(res: dict) -> str:
         lines.append(f"{name:22s} {d['ms_per_iteration']:8.2f} {d['s_per_epoch']:8.2f} "
                      f"{d['achieved_gflops']:8.1f}{extra}   [threads {th}"
                      f"{', jemalloc' if d['jemalloc'] else ''}]")
+    if res.get("roofline"):
+        rf = res["roofline"]
+        lines.append("roofline: " + ", ".join(f"{dt} {r['times_floor']:.2f}x" for dt, r in rf.items())
+                     + " (time per iteration over its floor, one thread; floor = matmuls at their peak + "
+                     + "; ".join(f"{dt} {r['matmul_ms']:.1f} + {r['memory_ms']:.1f} ms for "
+                                 f"{r['bytes_per_iteration'] / 1e6:.0f} MB" for dt, r in rf.items())
+                     + f" at {res['bandwidth']['gb_per_s']:.1f} GB/s copy bandwidth); bf16 path "
+                     + f"{res.get('bf16_path', '?')}")
+    for dt, fb in res.get("fold_batching", {}).items():
+        gain = fb["single_ms_per_iter"] / fb["stacked_ms_per_model_iter"]
+        lines.append(f"{dt} stacked folds: {fb['folds']} folds as one model {fb['stacked_ms_per_model_iter']:.2f} "
+                     f"ms/iter per model vs one at a time {fb['single_ms_per_iter']:.2f} ({gain:.2f}x): the runner "
+                     f"{'stacks' if gain >= USEFUL_SPEEDUP else 'does not stack'} folds on this CPU (batch_folds=auto)")
     sp = res["speedup"]
     lines.append(f"speed-up float32 optimised vs reference: {sp['optimised_float32_vs_reference']:.2f}x "
                  f"(same threads: {sp['optimised_float32_vs_reference_same_threads']:.2f}x); "

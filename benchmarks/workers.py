@@ -1,8 +1,8 @@
 """One measurement per child process, so that allocator (LD_PRELOAD) and threads can differ
 between the variants of one bench run; ``python -m benchmarks.workers SPEC_JSON`` is the child.
 
-Tasks: 'train' (seconds for some iterations of the reference loop, ``GANClassifier`` or the
-MLP), 'peak' (matmul throughput of the step's own shapes), 'svm' (one RBF-SVM fit + predict).
+Tasks: 'train' (seconds for some iterations of the reference loop, ``GANClassifier``, M folds
+stacked into one ``GANClassifier.fit_folds`` model, or the MLP), 'bandwidth' (copy GB/s), 'peak' (matmul throughput of the step's own shapes), 'svm' (one RBF-SVM fit + predict).
 """
 from __future__ import annotations
 
@@ -59,10 +59,15 @@ def _worker_train(spec):
         return {"seconds": m.history_[0]["seconds"]}
     from mrbench.gan import GANClassifier
 
+    stacked = int(spec.get("n_models", 1))
+
     def fit(n_it):
-        return GANClassifier(epochs=1, iterations_per_epoch=n_it, batch_size=shape["batch"],
-                             random_state=0, device=device, precision=spec["precision"],
-                             **kw).fit(X, y)
+        est = GANClassifier(epochs=1, iterations_per_epoch=n_it, batch_size=shape["batch"],
+                            random_state=0, device=device, precision=spec["precision"], **kw)
+        if stacked > 1:  # the folds of one grid point as one stacked model (fit_folds)
+            rows = np.arange(len(X))
+            return est.fit_folds(X, [rows] * stacked, [y] * stacked)[0]
+        return est.fit(X, y)
     fit(2)
     _sync(device)
     t0 = time.perf_counter()
@@ -115,6 +120,23 @@ def _worker_peak(spec):
     return out
 
 
+def _worker_bandwidth(spec):
+    """Copy bandwidth (read + write bytes per second) of a buffer the size of the optimizer's
+    state, best of several timed copies: what Adam's pass over the weights can hope for."""
+    import torch
+    n = int(spec["bytes"]) // 4
+    src = torch.randn(n)
+    dst = torch.empty_like(src)
+    for _ in range(3):
+        dst.copy_(src)
+    best = float("inf")
+    for _ in range(int(spec.get("repeats", 20))):
+        t0 = time.perf_counter()
+        dst.copy_(src)
+        best = min(best, time.perf_counter() - t0)
+    return {"gb_per_s": 2 * 4 * n / best / 1e9, "bytes": 4 * n, "seconds": best}
+
+
 def _worker_svm(spec):
     """SVC(rbf, C=1) fit + predict seconds at a modest size (scaled up in the projection)."""
     from sklearn.svm import SVC
@@ -131,7 +153,8 @@ def _worker(spec):
     import torch
     if spec.get("threads"):
         torch.set_num_threads(int(spec["threads"]))
-    fn = {"train": _worker_train, "peak": _worker_peak, "svm": _worker_svm}[spec["task"]]
+    fn = {"train": _worker_train, "peak": _worker_peak, "svm": _worker_svm,
+          "bandwidth": _worker_bandwidth}[spec["task"]]
     result = fn(spec)
     result["torch_threads"] = torch.get_num_threads()
     result["jemalloc"] = "jemalloc" in os.environ.get("LD_PRELOAD", "")

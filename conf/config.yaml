@@ -17,8 +17,8 @@ mic_seconds: 0.2            # microphone window centred on contact
 table: null                 # which paper table a sweep fills (set by experiment/tableN)
 force: false                # rerun even if the store holds a finished run with the same key
 device: auto                # cpu | cuda | auto, for models that take it
-batch_folds: auto           # train all folds as one batched model where the model offers it (auto: on a GPU)
-threads: null               # torch threads for this process (null: torch's default)
+batch_folds: auto           # train all folds as one stacked model where the model offers it (auto: on a GPU, or where make bench measured it faster on this CPU)
+threads: null               # torch threads for this process (null: the idle cores, capped by what make bench found useful)
 fold_jobs: auto             # processes fitting folds in parallel for CPU baselines (auto: one per core; 1: serial)
 stale_hours: 12             # a RUNNING run from another host with no heartbeat for this long is dead
 experiment_name: mrbench    # MLflow experiment

@@ -135,15 +135,24 @@ def _batchable(est) -> bool:
     return bool(supports_fold_batching(est))
 
 
+def cpu_stacking_pays(est) -> bool:
+    """On CPU, stack folds only where `make bench` measured it faster on this CPU."""
+    from mrbench.bench_record import stacking_pays
+
+    return stacking_pays(str(getattr(est, "precision", "float32")))[0]
+
+
 def batching_applies(est, choice: str, device: str, folds: list[Fold]) -> bool:
     """Train all folds as one stacked model only where the model offers it, the folds have
-    equal sizes, and it is asked for (auto: on a GPU, where it pays)."""
+    equal sizes, and it is asked for (auto: on a GPU, and on a CPU where the bench record
+    says stacking is faster there)."""
     if len(folds) < 2 or str(choice).lower() == "false" or not _batchable(est):
         return False
     if str(choice).lower() == "auto":
         import torch
 
-        if not (device in ("cuda", "auto") and torch.cuda.is_available()):
+        on_gpu = device in ("cuda", "auto") and torch.cuda.is_available()
+        if not on_gpu and not cpu_stacking_pays(est):
             return False
     return len({(len(f.train), len(f.labeled)) for f in folds}) == 1
 

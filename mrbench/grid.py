@@ -61,7 +61,9 @@ def _base(overrides: list[str]) -> DictConfig:
 
 
 def _jobs_of(base: DictConfig, overrides: list[str]) -> list[list[str]]:
-    return _split(OmegaConf.to_container(base.hydra.sweeper.params or {}, resolve=False), overrides)
+    params = OmegaConf.select(base, "hydra.sweeper.params")
+    swept = OmegaConf.to_container(params, resolve=False) if isinstance(params, DictConfig) else None
+    return _split(swept, overrides)  # no experiment: no sweeper params, one job
 
 
 def jobs(overrides: list[str]) -> list[list[str]]:

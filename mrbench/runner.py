@@ -261,13 +261,24 @@ def open_store(cfg: DictConfig):
     return store
 
 
+def _set_threads(cfg: DictConfig, progress_stream) -> None:
+    """`threads` as configured, else chosen from the machine's load and bench (mrbench.threads)."""
+    import torch
+
+    from mrbench import threads
+
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+        return
+    choice = threads.choose()
+    torch.set_num_threads(choice.threads)
+    _say(progress_stream, f"threads: {choice.threads} ({choice.why}; set threads=N to choose)")
+
+
 def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, store=None) -> RunResult:
     """Run (or reuse) one grid point and record it; raises on failure after recording it FAILED."""
     validate(cfg)
-    if cfg.threads:
-        import torch
-
-        torch.set_num_threads(int(cfg.threads))
+    _set_threads(cfg, progress_stream)
     model_name = model_name or str(cfg.model._target_).rsplit(".", 1)[-1].lower()
     cfg = prepare(cfg, model_name)
     t0 = time.perf_counter()

@@ -9,6 +9,9 @@ from pathlib import Path
 # when pytest's subprocess tests run sweeps); subprocesses inherit it through the env.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")
+# Machine-dependent choices (threads, stacked folds on CPU) must not depend on a bench record
+# left on the machine running the tests.
+os.environ["MRBENCH_BENCH_RECORD"] = str(Path(os.devnull) / "no-bench-record.json")
 
 import pytest
 from hydra import compose, initialize_config_dir

@@ -1,6 +1,7 @@
 """benchmarks/: the work count, the grid it projects, and that speed never changes the method."""
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -81,7 +82,33 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     assert res["variants"]["optimised_float32"]["matmul_peak_gflops"] > 0
     assert "original" not in res  # the original's timing is for paper-sized networks
     assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
-    assert "speed-up" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "speed-up" in text
+    assert res["bandwidth"]["gb_per_s"] > 0 and res["bf16_path"] in ("amx", "avx512_bf16", "none")
+    for dt in ("float32", "bfloat16"):
+        r = res["roofline"][dt]
+        assert r["floor_ms"] == pytest.approx(r["matmul_ms"] + r["memory_ms"]) and r["times_floor"] > 0
+        assert r["times_floor"] == pytest.approx(r["ms_per_iteration"] / r["floor_ms"])
+    assert re.search(r"roofline: float32 [0-9.]+x, bfloat16 [0-9.]+x", text)
+    for dt in ("float32", "bfloat16"):
+        fb = res["fold_batching"][dt]
+        assert fb["folds"] == 2 and fb["stacked_ms_per_model_iter"] > 0
+    assert "stacked folds: 2 folds as one model" in text
+
+
+def test_roofline_bytes_are_counted_from_the_shapes():
+    from benchmarks import roofline
+
+    # D 4->3->2, G 1->2->4 with one BN layer (2 parameters per unit), B = 1.
+    shape = dict(n_features=4, n_classes=2, disc_hidden=(3,), gen_hidden=(2,), noise_dim=1, batch=1)
+    params = roofline.parameter_counts(**shape)
+    assert params == {"discriminator": 4 * 3 + 3 + 3 * 2 + 2, "generator": 1 * 2 + 2 + 2 * 4 + 4 + 2 * 2}
+    acts = 3 * (3 + 2) + 2 * (3 + 2) + 2 * (2 + 4)
+    assert roofline.activation_elements(**shape) == acts
+    n = sum(params.values())
+    assert roofline.step_bytes("float32", **shape) == n * 32 + 3 * 4 * acts
+    assert roofline.step_bytes("bfloat16", **shape) == n * 34 + 3 * 2 * acts
+    assert roofline.floor_seconds(2e9, 100.0, 1e9, 10.0) == pytest.approx(0.02 + 0.1)
 
 
 def test_a_worker_process_reports_its_seconds():

@@ -51,7 +51,7 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
         axis, value = "labeled_pct", f"{labeled_pct:g}"
     cfg = {"data": {"source": source, "root": None, "objects_per_material": 2, "touches_per_object": 100,
                     "seed": 0},
-           "modality": {"name": modality}, "model": {"_target_": f"example.{model}"},
+           "modality": {"name": modality}, "model": {"_target_": f"example.{model}", **({"epochs": 1} if model in ("gan", "mlp") else {})},
            "protocol": {"name": protocol, "max_folds": None},
            "profile": {"name": profile, "max_folds": {"kfold6": None, "loo": None}, "model_params": {}},
            "seed": seed, "labeled_pct": float(labeled_pct), "unlabeled_per_class": unlabeled_per_class,
@@ -408,12 +408,20 @@ def test_figures_and_mlflow_report_run(report):
 
 def test_verdicts_name_their_numbers(report):
     paths, facts, res = report
-    v = pd.read_csv(paths.verdicts)
-    assert len(v) == 7 and set(v["status"]) <= {"holds", "partly", "does not hold", "not measured", "not comparable",
-                                                 "does not hold (faster)"}
+    v = pd.read_csv(paths.verdicts, keep_default_na=False)
+    assert len(v) == 11
+    science = v[~v["claim"].str.contains("several hours")]
+    assert set(science["status"]) == {"inconclusive"}, science[["claim", "status", "reason"]]  # smoke says nothing
+    assert science["reason"].str.contains("data too small").any()
+    assert science["reason"].str.contains("budget below the convergence study's threshold: gan 1 epochs").any()
+    assert (science["profile"] == "smoke").all() and (science["data_source"] == "simulated").all()
     assert v["status"].iloc[-1] == "not comparable"  # run time on the smoke profile says nothing
+    m = res[res["n"] > 0]
+    assert (m["ci95_low"] >= 0).all() and (m["ci95_high"] <= 100).all()
     md = paths.markdown.read_text()
     assert "## Verdicts" in md and "it says nothing about the paper's real recordings" in md
+    assert "Why inconclusive" in md and "logit scale" in md
+    assert md.count("Pipeline check, not a result") == 6  # under every table
 
 
 def test_profile_choice_and_cli(report, capsys, monkeypatch):

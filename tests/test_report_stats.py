@@ -86,26 +86,75 @@ def _paper_cells(shift_gan=0.0):
     c = load_paper().rename(columns={"accuracy": "paper"})
     c["mean"] = c["paper"] + np.where(c["model"] == "gan", shift_gan, 0.0)
     c["n"], c["ci95_low"], c["ci95_high"] = 6, c["mean"] - 1, c["mean"] + 1
+    c["epochs"] = np.where(c["model"].isin(["gan", "mlp"]), 100.0, np.nan)
     c["run_id"] = [f"r{i}" for i in range(len(c))]
     runs = pd.DataFrame({"run_id": c["run_id"], "wall_time": 100.0, "device": "cuda:NVIDIA H100"})
     empty = pd.DataFrame(columns=["protocol", "baseline", "labeled_pct", "mark"])
     return c, empty, runs
 
 
+def _status(v) -> dict:
+    return dict(zip(v["claim"], v["status"]))
+
+
+def _find(v: dict, words: str) -> str:
+    [hit] = [s for c, s in v.items() if words in c]
+    return hit
+
+
 def test_the_papers_own_numbers_support_its_claims():
     cells, comp, runs = _paper_cells()
-    v = verdicts(cells, comp, runs, "paper").set_index("claim")["status"]
-    assert list(v) == ["holds"] * 7, v
+    v = verdicts(cells, comp, runs, "paper", thresholds={"gan": 30, "mlp": 40})
+    assert len(v) == 11 and list(v["status"]) == ["holds"] * 11, v[["claim", "status", "evidence"]]
+    assert set(v["reason"]) == {""} and set(v["n_folds"]) == {"6"}
 
 
 def test_claims_fail_and_go_unmeasured_when_the_numbers_say_so():
     cells, comp, runs = _paper_cells(shift_gan=-20)
-    v = verdicts(cells, comp, runs, "quick")["status"].tolist()
-    assert v[:5] == ["does not hold"] * 5 and v[6] == "not comparable"
+    v = _status(verdicts(cells, comp, runs, "quick", thresholds={}))
+    for words in ("~90 %", "96.2 %", "> 95 %", "92.4 %", "beats supervised"):
+        assert _find(v, words) == "does not hold", words
+    assert _find(v, "several hours") == "not comparable"
     cells, comp, runs = _paper_cells()
     gone = (cells["table"] == 1) & (cells["modality"] == "force_temperature_contact_mic") & (cells["value"] == "8")
     cells.loc[gone, ["n", "mean"]] = [0, np.nan]
-    cells = cells[~((cells["table"] == 4))]
-    v = verdicts(cells, comp, runs, "paper")
-    assert v["status"].iloc[0] == "not measured" and v["status"].iloc[5] == "not measured"
+    cells = cells[~((cells["table"] == 4) | (cells["table"] == 6))]
+    v = verdicts(cells, comp, runs, "paper", thresholds={})
+    s = _status(v)
+    assert _find(s, "~90 %") == "not measured" and _find(s, "little benefit") == "not measured"
+    assert _find(s, "unlabeled pool") == "not measured"
     assert "89.4" in v["paper"].iloc[0]
+
+
+def test_pool_and_window_claims_read_the_trend():
+    cells, comp, runs = _paper_cells()
+    t6 = cells["table"] == 6
+    cells.loc[t6, "mean"] = 80.0 - cells.loc[t6, "value"].astype(float) / 100  # falls with the pool
+    t5 = (cells["table"] == 5) & (cells["modality"] == "contact_mic")
+    cells.loc[t5, "mean"] = 90.0 - 40 * (1 - cells.loc[t5, "value"].astype(float))  # the microphone collapses
+    t1 = cells[cells["table"] == 1].set_index(["modality", "value"])["mean"]
+    t3 = cells["table"] == 3
+    cells.loc[t3, "mean"] = [t1[k] + 1 for k in zip(cells.loc[t3, "modality"], cells.loc[t3, "value"])]
+    s = _status(verdicts(cells, comp, runs, "paper", thresholds={}))
+    assert _find(s, "far below") == "does not hold"
+    assert _find(s, "unlabeled pool") == "does not hold"
+    assert _find(s, "short contact windows") == "does not hold"
+
+
+def test_verdicts_are_inconclusive_on_few_folds_short_budgets_and_tiny_data():
+    cells, comp, runs = _paper_cells()
+    two = cells.assign(n=2)
+    v = verdicts(two, comp, runs, "quick", thresholds={})
+    science = v[~v["claim"].str.contains("several hours")]
+    assert set(science["status"]) == {"inconclusive"}
+    assert science["reason"].str.contains("fewer than 3 folds").all() and set(science["n_folds"]) == {"2"}
+    assert science["evidence"].str.contains(r"\[would read: ").all()
+    short = cells.assign(epochs=np.where(cells["model"] == "gan", 1.0, np.nan))
+    v = verdicts(short, comp, runs, "smoke", thresholds={"gan": 25, "mlp": 40})
+    gan_claims = v[v["claim"].str.contains("GAN|%|modality|pool|windows") & ~v["claim"].str.contains("several hours")]
+    assert set(gan_claims["status"]) == {"inconclusive"}
+    assert gan_claims["reason"].str.contains("gan 1 epochs \\(study threshold 25\\)").all()
+    assert (gan_claims["epochs"] == "gan 1").all()
+    tiny = cells.assign(labeled_per_material=1.0)
+    v = verdicts(tiny, comp, runs, "smoke", thresholds={})
+    assert v.loc[v["claim"].str.contains("~90 %"), "reason"].str.contains("data too small").all()

@@ -26,6 +26,8 @@ from mrbench.report.verdicts import verdicts
 
 log = logging.getLogger(__name__)
 PREFERRED_CONFUSION_MODALITY = "force_temperature_contact_mic"
+SMOKE_NOTE = ("Pipeline check, not a result: the smoke profile runs tiny data, tiny networks and one epoch so "
+              "the whole grid passes through the code in minutes; its numbers say nothing about the paper.")
 
 
 @dataclass
@@ -178,6 +180,9 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
     paths = ReportPaths(out, out / "tables.md", out / "tables.tex", out / "results.csv", out / "comparisons.csv",
                         out / "verdicts.csv", out / "index.html", notes=notes)
     per_table = table_notes(cells, used, sorted(lays))
+    if prof == "smoke":  # every table says what smoke numbers are, wherever it is read
+        for t in per_table:
+            per_table[t].insert(0, SMOKE_NOTE)
     pool_labeled = pool_labeled_count(cells, used)
     paths.figures = _figures(store, cells, out / "figures", src, prof, pool_labeled) if make_figures else []
     pngs = [p.relative_to(out).as_posix() for p in paths.figures if p.suffix == ".png"]

@@ -17,14 +17,16 @@ import numpy as np
 import pandas as pd
 
 from mrbench.report.paper import AXIS_PARAM, Layout, value_key
-from mrbench.report.stats import corrected_ci, split_ratio
+from mrbench.report.stats import bounded_ci, split_ratio
 
 # results.csv: the columns the issue asks for, in this order, then provenance and the tests.
 RESULT_COLUMNS = [
     "table", "model", "protocol", "modality", "axis", "value", "n", "mean", "std", "ci95_low", "ci95_high",
     "paper", "difference", "data_source", "profile", "run_id",
 ]
-EXTRA_COLUMNS = ["paper_row", "runs_found", "seed", "data_fingerprint", "git_commit"]
+EXTRA_COLUMNS = ["paper_row", "runs_found", "seed", "epochs", "labeled_per_material", "data_fingerprint", "git_commit"]
+CI_METHOD = ("95 % intervals: Nadeau-Bengio corrected t on the logit scale of the folds' accuracies, mapped back "
+             "(bounded to 0-100 %, wide when there are few folds)")
 
 
 def n_groups(run: pd.Series) -> float:
@@ -32,6 +34,25 @@ def n_groups(run: pd.Series) -> float:
     from mrbench.data.materials import MATERIALS
 
     return len(MATERIALS) * run.get("objects_per_material", np.nan)
+
+
+def test_rows(run: pd.Series) -> float:
+    """Test rows of one fold: a sixth of the data under 6-fold, one object's touches under LOO."""
+    per_object = run.get("touches_per_object", np.nan)
+    if run.get("protocol") == "loo":
+        return per_object
+    return n_groups(run) * per_object / 6
+
+
+def labeled_per_material(run: pd.Series) -> float:
+    """Labeled touches per material the run had (the protocol's rule on its data size)."""
+    from mrbench.report.notes import labeled_count
+
+    per = run.get("objects_per_material", np.nan) * run.get("touches_per_object", np.nan)
+    pct = run.get("labeled_pct", np.nan)
+    if not np.isfinite(per) or not np.isfinite(pct):
+        return np.nan
+    return float(labeled_count(float(pct), per))
 
 
 def candidates(runs: pd.DataFrame, layouts: dict[int, Layout]) -> pd.DataFrame:
@@ -91,14 +112,17 @@ def build_cells(runs: pd.DataFrame, layouts: dict[int, Layout], paper: pd.DataFr
         r = by_id.loc[run_id]
         acc = folds(run_id)
         x = 100 * np.asarray(acc.values if len(acc) else [r["accuracy_mean"]], dtype=float)
-        lo, hi = corrected_ci(x, split_ratio(r["protocol"], n_groups(r))) if len(acc) else (np.nan, np.nan)
+        lo, hi = (100 * np.asarray(bounded_ci(x / 100, test_rows(r), split_ratio(r["protocol"], n_groups(r))))
+                  if len(acc) else (np.nan, np.nan))
         stats_rows.append({"n": len(acc) if len(acc) else r["n_folds"], "mean": x.mean(),
                            "std": x.std() if len(x) > 1 else np.nan, "ci95_low": lo, "ci95_high": hi,
                            "data_source": r["source"], "profile": r["profile"], "seed": r["seed"],
+                           "epochs": r.get("epochs", np.nan), "labeled_per_material": labeled_per_material(r),
                            "data_fingerprint": r["fingerprint"], "git_commit": r["git_commit"]})
     st = pd.DataFrame(stats_rows, index=df.index)
     df = pd.concat([df, st.reindex(columns=["n", "mean", "std", "ci95_low", "ci95_high", "data_source", "profile",
-                                            "seed", "data_fingerprint", "git_commit"])], axis=1)
+                                            "seed", "epochs", "labeled_per_material", "data_fingerprint",
+                                            "git_commit"])], axis=1)
     df["n"] = df["n"].fillna(0).astype(int)
     df["difference"] = df["mean"] - df["paper"]
     order = RESULT_COLUMNS + EXTRA_COLUMNS + ["block", "row", "col"]

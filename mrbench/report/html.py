@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 from jinja2 import Environment, StrictUndefined, select_autoescape
 
+from mrbench.report.cells import CI_METHOD
 from mrbench.report.compare import BETTER, WORSE
 from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, model_label, modality_label
 from mrbench.report.tables import MISSING, Meta, _col_label, _signed, legend
@@ -98,7 +99,7 @@ def render(cells: pd.DataFrame, verdicts: pd.DataFrame, layouts: dict, meta: Met
                            for t in sorted(layouts)],
         verdicts=verdicts.to_dict("records"), figures=[_figure(p) for p in figures if p.suffix == ".png"],
         legend=legend(comparisons), better=BETTER, worse=WORSE, runs_link=runs_link,
-        simulated=meta.source == "simulated")
+        simulated=meta.source == "simulated", ci_method=CI_METHOD)
 
 
 def write(path: Path, **kwargs) -> Path:

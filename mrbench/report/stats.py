@@ -51,6 +51,38 @@ def corrected_ci(values, ratio: float, level: float = 0.95) -> tuple[float, floa
     return (x.mean() - half, x.mean() + half)
 
 
+def bounded_ci(accuracies, n_test: float, ratio: float, level: float = 0.95) -> tuple[float, float]:
+    """Interval for a mean fold accuracy (fractions) that cannot leave [0, 1].
+
+    A t-interval on the accuracies themselves is symmetric and unbounded: on 2 folds
+    (t = 12.7) it ran from -217 % to 284 %. Here the same Nadeau-Bengio corrected t is applied
+    on the logit scale, centred at the logit of the mean accuracy, its spread the fold-to-fold
+    variance of the folds' empirical logits log((k + 0.5) / (n - k + 0.5)) (n test rows, k
+    correct), and mapped back: bounded by construction, asymmetric near 0 and 1, and as wide
+    as few folds deserve. When every fold scores the same the spread is the binomial error of
+    the pooled test rows; a mean of exactly 0 or 1 gets the Wilson score interval of those rows.
+    """
+    x = np.asarray(accuracies, dtype=float)
+    k = len(x)
+    if k < 2:
+        return (np.nan, np.nan)
+    m, n = float(x.mean()), float(n_test)
+    z = stats.norm.ppf(0.5 + level / 2)
+    if m <= 0 or m >= 1:
+        total = n * k
+        centre = (m + z * z / (2 * total)) / (1 + z * z / total)
+        half = z / (1 + z * z / total) * np.sqrt(m * (1 - m) / total + z * z / (4 * total * total))
+        return (max(0.0, centre - half), min(1.0, centre + half))
+    correct = np.clip(np.round(x * n), 0, n)
+    logits = np.log((correct + 0.5) / (n - correct + 0.5))
+    var = logits.var(ddof=1)
+    if var == 0:
+        var = k / (n * k * m * (1 - m))  # binomial variance of the pooled logit, scaled back to one fold
+    half = stats.t.ppf(0.5 + level / 2, k - 1) * np.sqrt((1.0 / k + ratio) * var)
+    centre = np.log(m / (1 - m))
+    return (float(1 / (1 + np.exp(-(centre - half)))), float(1 / (1 + np.exp(-(centre + half)))))
+
+
 def corrected_ttest(diffs, ratio: float) -> tuple[float, float]:
     """Nadeau-Bengio corrected resampled t-test on per-fold differences: (t, two-sided p)."""
     d = np.asarray(diffs, dtype=float)

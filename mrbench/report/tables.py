@@ -166,9 +166,16 @@ def verdicts_markdown(verdicts: pd.DataFrame, meta: Meta) -> str:
              f"Data: **{meta.data_text}**." + (" A verdict here says what the simulator-backed harness gives; "
                                                "it says nothing about the paper's real recordings."
                                                if meta.source == "simulated" else ""), ""]
+    from mrbench.report.cells import CI_METHOD
+
+    lines += [f"{CI_METHOD}. A verdict is inconclusive when its cells have fewer than 3 folds, a budget below the "
+              "convergence study's threshold, or data too small for the protocol.", ""]
     for _, v in verdicts.iterrows():
         paper = f" (paper: {v['paper']})" if v["paper"] else ""
-        lines.append(f"- **{v['status']}** — {v['claim']}: {v['evidence']}{paper}")
+        why = f". *Why inconclusive: {v['reason']}*" if v.get("reason") else ""
+        basis = (f" [profile {v['profile']}, {v['data_source']} data, epochs {v['epochs'] or 'n/a'}, folds {v['n_folds']}]"
+                 if v.get("n_folds") else "")
+        lines.append(f"- **{v['status']}** — {v['claim']}: {v['evidence']}{paper}{why}{basis}")
     return "\n".join(lines + [""])
 
 

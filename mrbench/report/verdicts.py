@@ -1,26 +1,63 @@
 """The paper's headline claims (docs/PROTOCOL.md, last section), checked against this report's cells.
 
 Each verdict is one of: holds, partly, does not hold, not measured (a needed cell has no
-finished run), not comparable (the measurement exists but cannot speak to the claim, e.g. a
-run time on a reduced profile). How a claim is read, so a verdict can be argued with:
-- a stated accuracy ("96.2 %", "~90 %") holds when the measured mean is at least the paper's
-  own number for that cell minus TOLERANCE points;
-- "> 95 %" holds when the measured mean is above 95;
-- "improves by up to ~10 points when less than half is labeled" holds when the GAN beats the
-  better of SVM and MLP in every measured k-fold cell below 50 % labeled and the largest gain
-  is at least GAIN_FLOOR points (same order as 10); partly when it beats them somewhere;
-- "little benefit for leave-one-object-out" holds when the GAN's mean gain over the better
-  supervised model across the leave-one-object-out cells is at most TOLERANCE points.
+finished run), not comparable (a run time on a reduced profile), or inconclusive: the cells
+exist but cannot carry the claim, because
+- a cell has fewer than MIN_FOLDS folds (two folds give no usable spread), or
+- a model trained for fewer epochs than the convergence study found it needs
+  (`mrbench.convergence.thresholds`; the paper's 100 when no study is published), or
+- the data are too small to hold the protocol (fewer labeled touches per material than the
+  paper's int(10 p), e.g. the smoke profile's single labeled touch).
+Every row says what it stands on: profile, data source, epochs per model and folds.
+
+How a claim is read, so a verdict can be argued with (TOLERANCE and the floors below):
+- a stated accuracy ("96.2 %") holds when the measured mean is at least the paper's number
+  minus TOLERANCE points; "> 95 %" when the mean is above 95;
+- GAN vs SVM and MLP: the GAN beats the better of the two in every 6-fold cell at <= 16 %
+  labeled, by at least GAIN_FLOOR points somewhere (the paper: up to ~10); partly when it beats
+  them in some; the paired tests are counted beside it;
+- leave-one-object-out far below 6-fold: the GAN's LOO cell is below its 6-fold cell in every
+  matched (modality, labeled %) and by at least FAR_BELOW points on average (the paper: ~18);
+- force+temperature best at few labels: the best of the seven modality sets at 1 % and 2 %
+  labeled and within TOLERANCE of the best at 4 % (the paper ties all three modalities there);
+- more unlabeled data helps: per modality set, accuracy rises from the smallest to the largest
+  pool by at least POOL_GAIN points with Spearman's rho >= POOL_RHO over the pools;
+- short windows hurt force/temperature more than the microphone: at every window <= 0.5 s that
+  both schedules share, force+temperature loses more points from its longest window than the
+  microphone loses from its own;
+- little benefit for leave-one-object-out: the GAN's mean gain over the better supervised model
+  across the leave-one-object-out cells is at most TOLERANCE points.
 """
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 TOLERANCE = 2.0
 GAIN_FLOOR = 5.0
+FAR_BELOW = 10.0
+POOL_GAIN = 5.0
+POOL_RHO = 0.7
+FEW_LABELS = 16.0
+MIN_FOLDS = 3
 ALL3 = "force_temperature_contact_mic"
 FT = "force_temperature"
+MIC = "contact_mic"
+COLUMNS = ["claim", "status", "evidence", "paper", "reason", "profile", "data_source", "epochs", "n_folds"]
+
+
+def _measured(cells: pd.DataFrame) -> pd.DataFrame:
+    return cells[cells["n"] > 0]
+
+
+def _pick(cells, table, model="gan", modality=None, protocol=None) -> pd.DataFrame:
+    c = cells[(cells["table"] == table) & (cells["model"] == model)]
+    if modality is not None:
+        c = c[c["modality"] == modality]
+    if protocol is not None:
+        c = c[c["protocol"] == protocol]
+    return c
 
 
 def _cell(cells: pd.DataFrame, table: int, model: str, modality: str, value: str) -> pd.Series | None:
@@ -34,80 +71,185 @@ def _fmt(c: pd.Series) -> str:
     return f"{c['mean']:.1f} % (n={c['n']}{ci})"
 
 
+def _row(claim, status, evidence, paper="", used=None):
+    return {"claim": claim, "status": status, "evidence": evidence, "paper": paper,
+            "_used": used if used is not None else pd.DataFrame()}
+
+
 def _accuracy_claim(cells, claim, table, modality, value, above=None):
     c = _cell(cells, table, "gan", modality, value)
     if c is None or c["n"] == 0:
-        return {"claim": claim, "status": "not measured", "evidence": f"no finished GAN run for table {table}, "
-                f"{modality}, {value}", "paper": "" if c is None else f"{c['paper']:.1f} %"}
+        return _row(claim, "not measured", f"no finished GAN run for table {table}, {modality}, {value}",
+                    "" if c is None else f"{c['paper']:.1f} %")
     if above is not None:
-        ok = c["mean"] > above
-        rule = f"> {above:g} %"
+        ok, rule = c["mean"] > above, f"> {above:g} %"
     else:
-        ok = c["mean"] >= c["paper"] - TOLERANCE
-        rule = f">= paper - {TOLERANCE:g} = {c['paper'] - TOLERANCE:.1f} %"
-    return {"claim": claim, "status": "holds" if ok else "does not hold",
-            "evidence": f"measured {_fmt(c)}; rule {rule}", "paper": f"{c['paper']:.1f} %"}
+        ok, rule = c["mean"] >= c["paper"] - TOLERANCE, f">= paper - {TOLERANCE:g} = {c['paper'] - TOLERANCE:.1f} %"
+    return _row(claim, "holds" if ok else "does not hold", f"measured {_fmt(c)}; rule {rule}",
+                f"{c['paper']:.1f} %", c.to_frame().T)
 
 
-def _gains(cells, gan_table, base_table, only_below_50):
-    """GAN minus the better of SVM/MLP per (modality, labeled %) where all three were measured."""
-    g = cells[(cells["table"] == gan_table) & (cells["model"] == "gan") & (cells["n"] > 0)]
-    b = cells[(cells["table"] == base_table) & cells["model"].isin(["svm", "mlp"]) & (cells["n"] > 0)]
-    if only_below_50:
-        g = g[g["value"].astype(float) < 50]
+def _gains(cells, gan_table, base_table, max_pct=None):
+    """GAN minus the better of SVM/MLP per (modality, labeled %) where all three were measured;
+    also returns the cells used."""
+    g = _measured(_pick(cells, gan_table))
+    b = _measured(cells[(cells["table"] == base_table) & cells["model"].isin(["svm", "mlp"])])
+    if max_pct is not None:
+        g = g[g["value"].astype(float) <= max_pct]
     both = b.groupby(["modality", "value"]).filter(lambda x: x["model"].nunique() == 2)
     best = both.groupby(["modality", "value"]).agg(best=("mean", "max"), paper_best=("paper", "max"))
     m = g.set_index(["modality", "value"])[["mean", "paper"]].join(best, how="inner")
     m["gain"] = m["mean"] - m["best"]
     m["paper_gain"] = m["paper"] - m["paper_best"]
-    return m
+    keys = set(m.index)
+    used = pd.concat([g, both])
+    used = used[[k in keys for k in zip(used["modality"], used["value"])]]
+    return m, used
 
 
-def _significant(comparisons, protocol, below_50):
+def _significant(comparisons, protocol, max_pct=None):
     c = comparisons[(comparisons["protocol"] == protocol) & comparisons["baseline"].isin(["svm", "mlp"])]
-    if below_50:
-        c = c[c["labeled_pct"] < 50]
-    return f"{(c['mark'] != '').sum()} of {len(c)} paired comparisons significant at 5 %" if len(c) else \
-        "no paired comparisons"
+    if max_pct is not None:
+        c = c[c["labeled_pct"] <= max_pct]
+    if not len(c):
+        return "no paired comparisons"
+    better = int((c["mark"] == "*").sum())
+    return f"GAN significantly better in {better} of {len(c)} paired comparisons (5 %)"
 
 
-def verdicts(cells: pd.DataFrame, comparisons: pd.DataFrame, runs: pd.DataFrame, profile: str) -> pd.DataFrame:
-    """One row per headline claim: claim, status, evidence (the numbers), paper (its numbers)."""
-    out = [
-        _accuracy_claim(cells, "~90 % with 92 % of the training data unlabeled (8 % labeled, all modalities)",
-                        1, ALL3, "8"),
-        _accuracy_claim(cells, "96.2 % with all three modalities fully labeled", 1, ALL3, "100"),
-        _accuracy_claim(cells, "> 95 % with half of the data unlabeled (all modalities)", 1, ALL3, "50", above=95),
-        _accuracy_claim(cells, "92.4 % with 0.5 s of force + temperature (fully labeled)", 5, FT, "0.5"),
-    ]
-    claim = "semi-supervised GAN beats supervised SVM/MLP by up to ~10 points with < 50 % labeled (6-fold)"
-    m = _gains(cells, 1, 2, only_below_50=True)
+def _ft_headline(comparisons) -> str:
+    """The headline cell's paired result: GAN minus SVM and MLP, force+temperature, 4 %, 6-fold."""
+    if comparisons.empty or "modality" not in comparisons:
+        return ""
+    c = comparisons[(comparisons["protocol"] == "kfold6") & (comparisons["modality"] == FT)
+                    & (comparisons["labeled_pct"] == 4) & comparisons["baseline"].isin(["svm", "mlp"])]
+    parts = [f"GAN - {r['baseline'].upper()} {r['difference']:+.1f} points ({r['test']}, p={r['p']:.3g}, n={r['n']})"
+             for _, r in c.iterrows()]
+    return ("; force+temperature at 4 %: " + ", ".join(parts)) if parts else ""
+
+
+def _beats_baselines(cells, comparisons):
+    claim = f"semi-supervised GAN beats supervised SVM and MLP with <= {FEW_LABELS:g} % labeled (6-fold), by up to ~10 points"
+    m, used = _gains(cells, 1, 2, max_pct=FEW_LABELS)
     if m.empty:
-        out.append({"claim": claim, "status": "not measured", "evidence": "no k-fold cell below 50 % labeled "
-                    "with the GAN, SVM and MLP all measured", "paper": ""})
-    else:
-        wins = int((m["gain"] > 0).sum())
-        status = ("holds" if wins == len(m) and m["gain"].max() >= GAIN_FLOOR else
-                  "partly" if wins else "does not hold")
-        out.append({"claim": claim, "status": status,
-                    "evidence": f"GAN minus the better of SVM/MLP: {m['gain'].min():+.1f} to {m['gain'].max():+.1f} "
-                                f"points, positive in {wins} of {len(m)} cells; "
-                                f"{_significant(comparisons, 'kfold6', True)}",
-                    "paper": f"{m['paper_gain'].min():+.1f} to {m['paper_gain'].max():+.1f} points"})
+        return _row(claim, "not measured", f"no 6-fold cell at <= {FEW_LABELS:g} % labeled with the GAN, SVM and MLP "
+                    "all measured")
+    wins = int((m["gain"] > 0).sum())
+    status = "holds" if wins == len(m) and m["gain"].max() >= GAIN_FLOOR else "partly" if wins else "does not hold"
+    return _row(claim, status, f"GAN minus the better of SVM/MLP: {m['gain'].min():+.1f} to {m['gain'].max():+.1f} "
+                f"points, positive in {wins} of {len(m)} cells; {_significant(comparisons, 'kfold6', FEW_LABELS)}"
+                f"{_ft_headline(comparisons)}",
+                f"{m['paper_gain'].min():+.1f} to {m['paper_gain'].max():+.1f} points", used)
+
+
+def _loo_little_benefit(cells, comparisons):
     claim = "little benefit from the GAN for leave-one-object-out"
-    m = _gains(cells, 3, 4, only_below_50=False)
+    m, used = _gains(cells, 3, 4)
     if m.empty:
-        out.append({"claim": claim, "status": "not measured", "evidence": "no leave-one-object-out cell with the "
-                    "GAN, SVM and MLP all measured", "paper": ""})
-    else:
-        ok = m["gain"].mean() <= TOLERANCE
-        out.append({"claim": claim, "status": "holds" if ok else "does not hold",
-                    "evidence": f"mean gain over the better of SVM/MLP {m['gain'].mean():+.1f} points "
-                                f"(range {m['gain'].min():+.1f} to {m['gain'].max():+.1f}, {len(m)} cells); "
-                                f"{_significant(comparisons, 'loo', False)}",
-                    "paper": f"mean {m['paper_gain'].mean():+.1f} points"})
-    out.append(_runtime(cells, runs, profile))
-    return pd.DataFrame(out, columns=["claim", "status", "evidence", "paper"])
+        return _row(claim, "not measured", "no leave-one-object-out cell with the GAN, SVM and MLP all measured")
+    ok = m["gain"].mean() <= TOLERANCE
+    return _row(claim, "holds" if ok else "does not hold",
+                f"mean gain over the better of SVM/MLP {m['gain'].mean():+.1f} points (range {m['gain'].min():+.1f} "
+                f"to {m['gain'].max():+.1f}, {len(m)} cells); {_significant(comparisons, 'loo')}",
+                f"mean {m['paper_gain'].mean():+.1f} points", used)
+
+
+def _loo_far_below(cells):
+    claim = "leave-one-object-out accuracy far below 6-fold (the GAN, same modality set and labels)"
+    k = _measured(_pick(cells, 1, protocol="kfold6"))
+    lo = _measured(_pick(cells, 3, protocol="loo"))
+    m = k[["modality", "value", "mean", "paper"]].merge(lo[["modality", "value", "mean", "paper"]],
+                                                        on=["modality", "value"], suffixes=("", "_loo"))
+    m = m.set_index(["modality", "value"])
+    if m.empty:
+        return _row(claim, "not measured", "no (modality, labeled %) with both a 6-fold and a leave-one-object-out GAN cell")
+    gap = m["mean"] - m["mean_loo"]
+    paper_gap = m["paper"] - m["paper_loo"]
+    status = ("holds" if (gap > 0).all() and gap.mean() >= FAR_BELOW else "partly" if (gap > 0).any()
+              else "does not hold")
+    keys = set(m.index)
+    used = pd.concat([k, lo])
+    used = used[[x in keys for x in zip(used["modality"], used["value"])]]
+    return _row(claim, status, f"6-fold minus leave-one-object-out {gap.min():+.1f} to {gap.max():+.1f} points, mean "
+                f"{gap.mean():+.1f} over {len(m)} cells; rule: below in every cell, by >= {FAR_BELOW:g} on average",
+                f"{paper_gap.min():+.1f} to {paper_gap.max():+.1f}, mean {paper_gap.mean():+.1f} points", used)
+
+
+def _ft_best_few_labels(cells):
+    claim = "force+temperature is the best modality set with few labels (1-4 %, 6-fold)"
+    t = _measured(_pick(cells, 1, protocol="kfold6"))
+    t = t[t["value"].isin(["1", "2", "4"])]
+    if t.empty or FT not in set(t["modality"]) or t["modality"].nunique() < 2:
+        return _row(claim, "not measured", "table 1 lacks force+temperature or any other set at 1-4 % labeled")
+    parts, best_at, close_at_4 = [], [], True
+    for value, g in t.groupby("value", sort=False):
+        if FT not in set(g["modality"]):
+            continue
+        ft = g[g["modality"] == FT]["mean"].iloc[0]
+        rival = g[g["modality"] != FT].sort_values("mean").iloc[-1]
+        parts.append(f"{value} %: {ft:.1f} vs best other {rival['modality']} {rival['mean']:.1f}")
+        if value == "4":
+            close_at_4 = ft >= rival["mean"] - TOLERANCE
+        elif ft > rival["mean"]:
+            best_at.append(value)
+    lows = [v for v in ("1", "2") if v in set(t[t["modality"] == FT]["value"])]
+    status = ("holds" if lows and len(best_at) == len(lows) and close_at_4 else
+              "partly" if best_at or close_at_4 else "does not hold")
+    p = cells[(cells["table"] == 1) & cells["value"].isin(["1", "2", "4"])]
+    paper = "; ".join(f"{v} %: {p[(p['value'] == v) & (p['modality'] == FT)]['paper'].iloc[0]:.1f} vs "
+                      f"{p[(p['value'] == v) & (p['modality'] != FT)]['paper'].max():.1f}"
+                      for v in ("1", "2", "4") if len(p[(p["value"] == v) & (p["modality"] == FT)]))
+    return _row(claim, status, "; ".join(parts) + f" (rule: best at 1 and 2 %, within {TOLERANCE:g} at 4 %)", paper, t)
+
+
+def _pool_helps(cells):
+    claim = "accuracy rises with the unlabeled pool (table 6, 40 labeled per material)"
+    t = _measured(_pick(cells, 6))
+    if t.empty:
+        return _row(claim, "not measured", "no table 6 cell measured")
+    parts, verdict, paper = [], [], []
+    for mod, g in t.groupby("modality", sort=False):
+        g = g.assign(u=g["value"].astype(float)).sort_values("u")
+        if len(g) < 3:
+            parts.append(f"{mod}: {len(g)} pools measured (need 3)")
+            verdict.append(None)
+            continue
+        rise = g["mean"].iloc[-1] - g["mean"].iloc[0]
+        rho = stats.spearmanr(g["u"], g["mean"]).statistic
+        parts.append(f"{mod}: {rise:+.1f} points from u={g['u'].iloc[0]:g} to u={g['u'].iloc[-1]:g}, "
+                     f"Spearman rho {rho:.2f}")
+        verdict.append("strong" if rise >= POOL_GAIN and rho >= POOL_RHO else "weak" if rise > 0 else "none")
+        paper.append(f"{mod}: {g['paper'].iloc[-1] - g['paper'].iloc[0]:+.1f} points")
+    known = [v for v in verdict if v is not None]
+    if not known:
+        return _row(claim, "not measured", "; ".join(parts))
+    status = ("holds" if all(v == "strong" for v in known) else
+              "partly" if any(v != "none" for v in known) else "does not hold")
+    return _row(claim, status, "; ".join(parts) + f" (rule: >= {POOL_GAIN:g} points and rho >= {POOL_RHO:g})",
+                "; ".join(paper), t)
+
+
+def _short_windows(cells):
+    claim = "short contact windows hurt force+temperature more than the microphone (table 5, fully labeled)"
+    ft = _measured(_pick(cells, 5, modality=FT))
+    mic = _measured(_pick(cells, 5, modality=MIC))
+    if len(ft) < 2 or len(mic) < 2:
+        return _row(claim, "not measured", "table 5 needs at least two windows of force+temperature and of the microphone")
+
+    def drops(g):
+        g = g.assign(s=g["value"].astype(float)).set_index("s").sort_index()
+        return g["mean"].iloc[-1] - g["mean"], g["paper"].iloc[-1] - g["paper"]
+
+    d_ft, p_ft = drops(ft)
+    d_mic, p_mic = drops(mic)
+    shared = sorted(s for s in set(d_ft.index) & set(d_mic.index) if s <= 0.5)
+    if not shared:
+        return _row(claim, "not measured", "no window <= 0.5 s measured for both force+temperature and the microphone")
+    worse = [s for s in shared if d_ft[s] > d_mic[s]]
+    status = "holds" if len(worse) == len(shared) else "partly" if worse else "does not hold"
+    ev = "; ".join(f"{s:g} s: force+temperature -{d_ft[s]:.1f}, microphone -{d_mic[s]:.1f} points" for s in shared)
+    paper = "; ".join(f"{s:g} s: -{p_ft[s]:.1f} vs -{p_mic[s]:.1f}" for s in shared if s in p_ft and s in p_mic)
+    return _row(claim, status, ev + " (loss from each set's longest window)", paper, pd.concat([ft, mic]))
 
 
 def _runtime(cells, runs, profile):
@@ -115,7 +257,7 @@ def _runtime(cells, runs, profile):
     used = cells[cells["table"].isin([1, 3, 6]) & (cells["model"] == "gan")]
     measured = used[used["n"] > 0]
     if measured.empty:
-        return {"claim": claim, "status": "not measured", "evidence": "no GAN run in tables 1, 3, 6", "paper": ""}
+        return _row(claim, "not measured", "no GAN run in tables 1, 3, 6")
     r = runs[runs["run_id"].isin(set(measured["run_id"]))]
     hours = r["wall_time"].sum() / 3600
     devices = ", ".join(sorted(set(r["device"]))) or "unknown device"
@@ -124,6 +266,80 @@ def _runtime(cells, runs, profile):
     if profile != "paper" or len(measured) < len(used) or not gpu:
         why = ("profile " + profile if profile != "paper" else
                "cells missing" if len(measured) < len(used) else "not on a GPU")
-        return {"claim": claim, "status": "not comparable", "evidence": f"{text} ({why})", "paper": "several hours"}
-    return {"claim": claim, "status": "holds" if hours >= 1 else "does not hold (faster)",
-            "evidence": text, "paper": "several hours"}
+        row = _row(claim, "not comparable", f"{text} ({why})", "several hours", measured)
+        row["_timing"] = True
+        return row
+    row = _row(claim, "holds" if hours >= 1 else "does not hold (faster)", text, "several hours", measured)
+    row["_timing"] = True
+    return row
+
+
+def _basis(used: pd.DataFrame, thresholds: dict[str, int]) -> tuple[str, str, str, str, list[str]]:
+    """(profile, data source, epochs, folds, reasons it cannot carry a claim) of the cells used."""
+    if used is None or used.empty:
+        return "", "", "", "", []
+    col = lambda name: used[name] if name in used else pd.Series([np.nan] * len(used), index=used.index)  # noqa: E731
+    epochs = {}
+    for model, g in used.groupby("model"):
+        e = pd.to_numeric(col("epochs").loc[g.index], errors="coerce").dropna()
+        if len(e):
+            epochs[model] = (int(e.min()), int(e.max()))
+    ep_text = ", ".join(f"{m} {lo}" + (f"-{hi}" if hi != lo else "") for m, (lo, hi) in sorted(epochs.items()))
+    n = used["n"].astype(int)
+    n_text = f"{n.min()}" if n.min() == n.max() else f"{n.min()}-{n.max()}"
+    reasons = []
+    if n.min() < MIN_FOLDS:
+        reasons.append(f"{int((n < MIN_FOLDS).sum())} of its {len(used)} cells have fewer than {MIN_FOLDS} folds")
+    short = [f"{m} {lo} epochs (study threshold {thresholds[m]})" for m, (lo, _) in sorted(epochs.items())
+             if m in thresholds and lo < thresholds[m]]
+    unknown = sorted(set(used["model"]) & set(thresholds) - set(epochs))
+    if unknown:
+        short += [f"{m} epochs not recorded" for m in unknown]
+    if short:
+        reasons.append("budget below the convergence study's threshold: " + ", ".join(short))
+    per = pd.to_numeric(col("labeled_per_material"), errors="coerce")
+    pct = pd.to_numeric(used["value"], errors="coerce").where(used["axis"] == "labeled_pct")
+    want = np.floor(10 * pct + 1e-9)
+    small = (per < want) & per.notna() & want.notna()
+    if "table" in used and (used["table"] == 6).any():
+        small |= (used["table"] == 6) & (per < 40)
+    if small.any():
+        reasons.append(f"data too small for the protocol: {int(small.sum())} cell(s) have fewer labeled touches per "
+                       f"material than the paper's int(10 p) (as few as {int(per[small].min())})")
+    profiles = ", ".join(sorted(set(col("profile").dropna().astype(str))))
+    sources = ", ".join(sorted(set(col("data_source").dropna().astype(str))))
+    return profiles, sources, ep_text, n_text, reasons
+
+
+def verdicts(cells: pd.DataFrame, comparisons: pd.DataFrame, runs: pd.DataFrame, profile: str,
+             thresholds: dict[str, int] | None = None) -> pd.DataFrame:
+    """One row per headline claim with what it stands on (COLUMNS). `thresholds`: the least
+    epochs per model the convergence study accepts (default: the published study's)."""
+    if thresholds is None:
+        from mrbench.convergence.thresholds import study_thresholds
+
+        thresholds = study_thresholds()
+    rows = [
+        _accuracy_claim(cells, "~90 % with 92 % of the training data unlabeled (8 % labeled, all modalities)",
+                        1, ALL3, "8"),
+        _accuracy_claim(cells, "96.2 % with all three modalities fully labeled", 1, ALL3, "100"),
+        _accuracy_claim(cells, "> 95 % with half of the data unlabeled (all modalities)", 1, ALL3, "50", above=95),
+        _accuracy_claim(cells, "92.4 % with 0.5 s of force + temperature (fully labeled)", 5, FT, "0.5"),
+        _beats_baselines(cells, comparisons),
+        _loo_little_benefit(cells, comparisons),
+        _loo_far_below(cells),
+        _ft_best_few_labels(cells),
+        _pool_helps(cells),
+        _short_windows(cells),
+        _runtime(cells, runs, profile),
+    ]
+    out = []
+    for r in rows:
+        prof, src, ep, n, reasons = _basis(r.pop("_used"), thresholds)
+        timing = r.pop("_timing", False)
+        if reasons and r["status"] not in ("not measured",) and not timing:
+            r["evidence"] = f"{r['evidence']} [would read: {r['status']}]"
+            r["status"] = "inconclusive"
+        out.append({**r, "reason": "; ".join(reasons) if not timing else "", "profile": prof or profile,
+                    "data_source": src, "epochs": ep, "n_folds": n})
+    return pd.DataFrame(out, columns=COLUMNS)

@@ -1,0 +1,138 @@
+"""python -m mrbench.convergence run | report | check  (see the README, "Convergence study")."""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+import yaml
+
+from mrbench.convergence import analysis
+from mrbench.convergence.cells import by_name, units
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_OUT = Path("studies/convergence")
+PUBLISHED = ROOT / "docs" / "convergence"
+QUICK = ROOT / "conf" / "profile" / "quick.yaml"
+
+
+def _expected(cells, models) -> dict:
+    return {(u.model, u.cell.name): n for u, n in _count(units(cells, models)).items()}
+
+
+def _count(us) -> dict:
+    out: dict = {}
+    for u in us:
+        key = next((k for k in out if k.model == u.model and k.cell == u.cell), u)
+        out[key] = out.get(key, 0) + 1
+    return out
+
+
+def _markdown(summary, budgets) -> str:
+    lines = ["| model | cell | features | units | epoch 1 | epoch-100 mean | within 1 point from epoch |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for _, r in summary.iterrows():
+        settle = "never" if r["settle_epoch"] is None or r["settle_epoch"] != r["settle_epoch"] else int(r["settle_epoch"])
+        done = "" if r["complete"] else " (incomplete)"
+        lines.append(f"| {r['model']} | {r['cell']}{done} | {r['n_features']:,} | {r['units']} | {r['epoch_1']:.1f} | "
+                     f"{r['reference']:.1f} | {settle} |")
+    lines.append("")
+    lines.append(", ".join(f"{m}: every cell within {analysis.BUDGET_POINTS:g} points of epoch 100 from epoch {b}"
+                           for m, b in budgets.items() if b is not None))
+    return "\n".join(lines)
+
+
+def cmd_run(a) -> int:
+    from mrbench.convergence.study import run
+
+    fails = run(units(by_name(a.cells), tuple(a.models)), Path(a.out), workers=a.workers, extra=tuple(a.set),
+                log_mlflow=not a.no_mlflow)
+    return 1 if fails else 0
+
+
+def cmd_report(a) -> int:
+    from mrbench.convergence.figure import draw
+
+    out = Path(a.out)
+    df = analysis.load(out)
+    summary = analysis.summary(df, _expected(by_name(None), ("gan", "mlp")))
+    budgets = {m: analysis.budget(df, m) for m in ("gan", "mlp") if m in set(df["model"])}
+    csv_path = out / "convergence.csv"
+    df.to_csv(csv_path, index=False)
+    summary.to_csv(out / "summary.csv", index=False)
+    n = int(summary["complete"].sum())
+    fig = draw(df, budgets, out / "convergence.png",
+               f"convergence study on {df['data_source'].iloc[0]} data, {n} of {len(summary)} cells complete; "
+               f"CPU {df['cpu'].iloc[0]}")
+    table = _markdown(summary, budgets)
+    (out / "summary.md").write_text(table + "\n")
+    print(table)
+    if not a.no_mlflow:
+        from mrbench.convergence.tracking import StudyRun
+
+        StudyRun(out).attach([csv_path, out / "summary.csv", fig], finished=bool(summary["complete"].all()))
+    if a.publish:
+        PUBLISHED.mkdir(parents=True, exist_ok=True)
+        for p in (csv_path, fig, out / "summary.md"):
+            shutil.copy(p, PUBLISHED / p.name)
+        print(f"copied the CSV, figure and table to {PUBLISHED}/")
+    return 0
+
+
+def quick_epochs(profile: Path = QUICK) -> dict[str, int]:
+    params = yaml.safe_load(profile.read_text())["profile"]["model_params"]
+    return {m: int(params[m]["epochs"]) for m in ("gan", "mlp") if m in params and "epochs" in params[m]}
+
+
+def check(csv_path: Path, profile: Path = QUICK) -> tuple[bool, str]:
+    """Every recorded cell at the profile's epochs within BUDGET_POINTS of its epoch-100 mean."""
+    import pandas as pd
+
+    df = pd.read_csv(csv_path)
+    lines, ok = [], True
+    for model, epochs in quick_epochs(profile).items():
+        if model not in set(df["model"]):
+            continue
+        gaps = analysis.gap_at(df, model, epochs)
+        for _, g in gaps.iterrows():
+            bad = abs(g["gap"]) > analysis.BUDGET_POINTS
+            ok &= not bad
+            lines.append(f"{'FAIL' if bad else 'ok  '} {model} {g['cell']}: {g['at_budget']:.2f} % at {epochs} epochs, "
+                         f"{g['reference']:.2f} % at epoch 100, gap {g['gap']:+.2f} points")
+    return ok, "\n".join(lines)
+
+
+def cmd_check(a) -> int:
+    ok, text = check(Path(a.csv), Path(a.profile))
+    print(text)
+    print(f"{'PASS' if ok else 'FAIL'}: {a.profile} budgets against {a.csv} (tolerance {analysis.BUDGET_POINTS:g} points)")
+    return 0 if ok else 1
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mrbench.convergence", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="train the study's units not yet recorded (resumable)")
+    r.add_argument("--cells", nargs="*", help="cell names (default: all, see mrbench/convergence/cells.py)")
+    r.add_argument("--models", nargs="*", default=["gan", "mlp"], choices=["gan", "mlp"])
+    r.add_argument("--out", default=str(DEFAULT_OUT))
+    r.add_argument("--workers", type=int, default=2, help="processes, one torch thread each")
+    r.add_argument("--set", nargs="*", default=[], help="extra Hydra overrides for every unit (tests)")
+    r.add_argument("--no-mlflow", action="store_true")
+    r.set_defaults(fn=cmd_run)
+    s = sub.add_parser("report", help="combined CSV, per-cell table, figure (and MLflow artifacts)")
+    s.add_argument("--out", default=str(DEFAULT_OUT))
+    s.add_argument("--publish", action="store_true", help=f"copy the CSV, figure and table to {PUBLISHED}/")
+    s.add_argument("--no-mlflow", action="store_true")
+    s.set_defaults(fn=cmd_report)
+    c = sub.add_parser("check", help="the quick profile's budgets against a study CSV")
+    c.add_argument("--csv", default=str(PUBLISHED / "convergence.csv"))
+    c.add_argument("--profile", default=str(QUICK))
+    c.set_defaults(fn=cmd_check)
+    a = p.parse_args(argv)
+    return a.fn(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

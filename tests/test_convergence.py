@@ -1,0 +1,133 @@
+"""The convergence study: eval sets do not touch training, units resume, the analysis reads
+its numbers right, and the quick profile's budget is checked against the published study."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from baselines.mlp import MLPClassifier
+from mrbench.convergence import analysis
+from mrbench.convergence.__main__ import PUBLISHED, check, main, quick_epochs
+from mrbench.convergence.cells import CELLS, units
+from mrbench.gan import GANClassifier
+
+SMALL_GAN = dict(disc_hidden=[32, 16], gen_hidden=[16, 16], noise_dim=8, batch_size=10, epochs=3)
+SMALL_MLP = dict(hidden=[32, 16], batch_size=10, epochs=3)
+SMOKE = ["profile=smoke", "profile.model_params.gan.epochs=3", "profile.model_params.mlp.epochs=2"]
+
+
+def _blobs(n=240, d=10, seed=0):
+    rs = np.random.RandomState(seed)
+    y = rs.randint(6, size=n)
+    X = (rs.randn(6, d)[y] * 1.5 + rs.randn(n, d)).astype(np.float32)
+    y_semi = np.full(n, -1)
+    for c in range(6):
+        y_semi[np.flatnonzero(y == c)[:4]] = c
+    return X, y, y_semi
+
+
+@pytest.mark.parametrize("make,semi", [(lambda: GANClassifier(random_state=3, **SMALL_GAN), True),
+                                       (lambda: MLPClassifier(random_state=3, **SMALL_MLP), False)])
+def test_an_eval_set_leaves_training_untouched(make, semi):
+    X, y, y_semi = _blobs()
+    labels = y_semi if semi else y
+    plain = make().fit(X[:200], labels[:200])
+    watched = make().fit(X[:200], labels[:200], eval_set=(X[200:], y[200:]))
+    assert np.array_equal(plain.predict_proba(X), watched.predict_proba(X))
+    drop = {"test_accuracy", "seconds"}
+    assert [{k: v for k, v in r.items() if k not in drop} for r in plain.history_] == \
+           [{k: v for k, v in r.items() if k not in drop} for r in watched.history_]
+    assert all("test_accuracy" in r for r in watched.history_)
+
+
+def test_the_cells_cover_what_the_tables_use():
+    sizes = {c.features for c in CELLS}
+    assert {1200, 2432, 3632, 12032} <= sizes
+    pcts = {float(o.split("=")[1]) for c in CELLS for o in c.overrides if o.startswith("labeled_pct=")}
+    assert min(pcts) <= 4 and max(pcts) >= 50
+    protocols = {o for c in CELLS for o in c.overrides if o.startswith("protocol=")}
+    assert protocols == {"protocol=kfold", "protocol=loo"}
+    pools = {o for c in CELLS for o in c.overrides if o.startswith("unlabeled_per_class=")}
+    assert pools == {"unlabeled_per_class=0", "unlabeled_per_class=960"}
+    per_cell = pd.Series([(u.cell.name, u.model) for u in units()]).value_counts()
+    assert (per_cell == 4).all()  # 2 seeds x 2 folds for every (cell, model)
+
+
+def _frame(curves: dict[str, list[float]], model="gan") -> pd.DataFrame:
+    rows = []
+    for cell, ys in curves.items():
+        for fold in (0, 1):
+            for e, acc in enumerate(ys, 1):
+                rows.append({"cell": cell, "model": model, "seed": 0, "fold": fold, "epoch": e, "test_accuracy": acc,
+                             "epochs": len(ys), "n_features": 1200})
+    return pd.DataFrame(rows)
+
+
+def test_budget_is_the_first_epoch_every_cell_stays_close():
+    slow = [70, 75, 80, 82, 83.5, 84, 84, 84.2, 84, 84]
+    lucky = [84, 60, 70, 80, 83, 84, 84, 84, 84, 84]  # passes at epoch 1 by chance, then fails
+    df = _frame({"slow": slow, "lucky": lucky})
+    assert analysis.budget(df, "gan", tolerance=1.5) == 5
+    assert analysis.budget(df, "gan", tolerance=0.5) == 6
+    s = analysis.summary(df).set_index("cell")
+    assert s.loc["slow", "reference"] == 84 and s.loc["slow", "epoch_1"] == 70
+    assert s.loc["slow", "settle_epoch"] >= 5
+    gaps = analysis.gap_at(df, "gan", 5).set_index("cell")["gap"]
+    assert gaps["slow"] == pytest.approx(-0.5) and gaps["lucky"] == pytest.approx(-1.0)
+
+
+def test_check_reads_the_profile_and_the_csv(tmp_path):
+    df = _frame({"a": [70, 80, 84, 84.5, 85]})
+    csv = tmp_path / "study.csv"
+    df.to_csv(csv, index=False)
+    prof = tmp_path / "quick.yaml"
+    prof.write_text("profile:\n  model_params:\n    gan:\n      epochs: 3\n")
+    ok, text = check(csv, prof)
+    assert ok and "gap -1.00" in text
+    prof.write_text("profile:\n  model_params:\n    gan:\n      epochs: 2\n")
+    ok, text = check(csv, prof)
+    assert not ok and text.startswith("FAIL gan a")
+
+
+def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    out = tmp_path / "study"
+    args = ["run", "--out", str(out), "--cells", "ft_kfold_4", "ft_pool_960", "--workers", "2", "--set", *SMOKE]
+    assert main(args) == 0
+    files = sorted((out / "units").glob("*.csv"))
+    assert len(files) == 12  # (GAN + MLP) x 4 on the first cell, GAN x 4 on the pool cell
+    unit = pd.read_csv(out / "units" / "ft_kfold_4__gan__seed1__fold1.csv")
+    assert list(unit["epoch"]) == [1, 2, 3] and unit["test_accuracy"].between(0, 100).all()
+    assert set(unit["cpu"]) and unit["n_labeled"].iloc[0] < unit["n_train"].iloc[0]
+    capsys.readouterr()
+    stamp = {f: f.stat().st_mtime_ns for f in files}
+    assert main(args) == 0
+    assert "12 already recorded" in capsys.readouterr().out
+    assert {f: f.stat().st_mtime_ns for f in files} == stamp  # nothing retrained
+    assert main(["report", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "| gan | ft_kfold_4 | 1,200 | 4 |" in table
+    assert (out / "convergence.png").stat().st_size > 10_000
+    combined = pd.read_csv(out / "convergence.csv")
+    assert len(combined) == 8 * 3 + 4 * 2
+
+    from mrbench import tracking
+    from mrbench.convergence.tracking import EXPERIMENT
+
+    c = tracking.client()
+    exp = c.get_experiment_by_name(EXPERIMENT)
+    runs = c.search_runs([exp.experiment_id])
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId")]
+    assert len(children) == 12
+    hist = c.get_metric_history(children[0].info.run_id, "curve.test_accuracy")
+    assert len(hist) in (2, 3)
+
+
+def test_quick_is_within_tolerance_of_the_published_study():
+    """The quick profile's budgets against the study's own CSV (no number typed in here)."""
+    csv = PUBLISHED / "convergence.csv"
+    if not csv.exists():
+        pytest.fail(f"{csv} is missing: run `python -m mrbench.convergence report --publish`")
+    ok, text = check(csv)
+    assert ok, text
+    assert set(quick_epochs()) == {"gan", "mlp"}
