@@ -66,23 +66,25 @@ def test_budget_is_the_first_epoch_every_cell_stays_close():
     slow = [70, 75, 80, 82, 83.5, 84, 84, 84.2, 84, 84]
     lucky = [84, 60, 70, 80, 83, 84, 84, 84, 84, 84]  # passes at epoch 1 by chance, then fails
     df = _frame({"slow": slow, "lucky": lucky})
-    assert analysis.budget(df, "gan", tolerance=1.5) == 5
-    assert analysis.budget(df, "gan", tolerance=0.5) == 6
+    # References: the last 5 epochs' mean (84.04 and 84). With 1.5 points, slow's running mean
+    # (5 epochs) first stays close at epoch 7, lucky's at 8; with 0.3 both at 9.
+    assert analysis.budget(df, "gan", tolerance=1.5) == 8
+    assert analysis.budget(df, "gan", tolerance=0.3) == 9
     s = analysis.summary(df).set_index("cell")
-    assert s.loc["slow", "reference"] == 84 and s.loc["slow", "epoch_1"] == 70
-    assert s.loc["slow", "settle_epoch"] >= 5
+    assert s.loc["slow", "reference"] == pytest.approx(84.04) and s.loc["slow", "epoch_1"] == 70
+    assert s.loc["slow", "settle_epoch"] == 8  # running mean within 1 point of 84.04 from epoch 8
     gaps = analysis.gap_at(df, "gan", 5).set_index("cell")["gap"]
-    assert gaps["slow"] == pytest.approx(-0.5) and gaps["lucky"] == pytest.approx(-1.0)
+    assert gaps["slow"] == pytest.approx(-0.54) and gaps["lucky"] == pytest.approx(-1.0)
 
 
 def test_check_reads_the_profile_and_the_csv(tmp_path):
-    df = _frame({"a": [70, 80, 84, 84.5, 85]})
+    df = _frame({"a": [70, 80, 84, 84.5, 85, 85, 85, 85, 85, 85]})
     csv = tmp_path / "study.csv"
     df.to_csv(csv, index=False)
     prof = tmp_path / "quick.yaml"
     prof.write_text("profile:\n  model_params:\n    gan:\n      epochs: 3\n")
     ok, text = check(csv, prof)
-    assert ok and "gap -1.00" in text
+    assert ok and "gap -1.00" in text  # 84 at epoch 3 against the last five epochs' 85
     prof.write_text("profile:\n  model_params:\n    gan:\n      epochs: 2\n")
     ok, text = check(csv, prof)
     assert not ok and text.startswith("FAIL gan a")
@@ -92,7 +94,8 @@ def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     out = tmp_path / "study"
-    args = ["run", "--out", str(out), "--cells", "ft_kfold_4", "ft_pool_960", "--workers", "2", "--set", *SMOKE]
+    args = ["run", "--out", str(out), "--cells", "ft_kfold_4", "ft_pool_960", "--workers", "2", "--fresh",
+            "--set", *SMOKE]
     assert main(args) == 0
     files = sorted((out / "units").glob("*.csv"))
     assert len(files) == 12  # (GAN + MLP) x 4 on the first cell, GAN x 4 on the pool cell
@@ -110,6 +113,15 @@ def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
     assert (out / "convergence.png").stat().st_size > 10_000
     combined = pd.read_csv(out / "convergence.csv")
     assert len(combined) == 8 * 3 + 4 * 2
+    # A fresh checkout resumes from the published CSV: nothing is retrained.
+    again = tmp_path / "again"
+    capsys.readouterr()
+    assert main(["run", "--out", str(again), "--cells", "ft_kfold_4", "ft_pool_960", "--no-mlflow",
+                 "--published", str(out / "convergence.csv"), "--set", *SMOKE]) == 0
+    said = capsys.readouterr().out
+    assert "12 unit(s) restored" in said and "0 to train" in said
+    restored = pd.read_csv(again / "units" / "ft_kfold_4__gan__seed1__fold1.csv")
+    pd.testing.assert_frame_equal(restored, unit)
 
     from mrbench import tracking
     from mrbench.convergence.tracking import EXPERIMENT

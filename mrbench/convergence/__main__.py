@@ -46,8 +46,9 @@ def _markdown(summary, budgets) -> str:
 def cmd_run(a) -> int:
     from mrbench.convergence.study import run
 
+    published = None if a.fresh else Path(a.published)
     fails = run(units(by_name(a.cells), tuple(a.models)), Path(a.out), workers=a.workers, extra=tuple(a.set),
-                log_mlflow=not a.no_mlflow)
+                log_mlflow=not a.no_mlflow, published=published)
     return 1 if fails else 0
 
 
@@ -120,6 +121,9 @@ def main(argv=None) -> int:
     r.add_argument("--workers", type=int, default=2, help="processes, one torch thread each")
     r.add_argument("--set", nargs="*", default=[], help="extra Hydra overrides for every unit (tests)")
     r.add_argument("--no-mlflow", action="store_true")
+    r.add_argument("--published", default=str(PUBLISHED / "convergence.csv"),
+                   help="a study CSV whose finished units are reused (default: the one in docs/)")
+    r.add_argument("--fresh", action="store_true", help="retrain every unit not in --out, ignoring --published")
     r.set_defaults(fn=cmd_run)
     s = sub.add_parser("report", help="combined CSV, per-cell table, figure (and MLflow artifacts)")
     s.add_argument("--out", default=str(DEFAULT_OUT))

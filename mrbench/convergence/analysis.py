@@ -2,13 +2,15 @@
 within a tolerance of the paper's 100 epochs.
 
 - A cell's curve is the mean test accuracy over its units (seeds x folds) at each epoch.
-- Its reference is that curve at the last epoch (the paper's 100).
-- `settle_epoch`: the first epoch from which the curve's running mean (trailing mean over
-  `RUNNING` epochs, so one lucky epoch does not count) stays within SETTLE_POINTS of the
-  reference for every later epoch.
+- Its epoch-100 level (the reference) is that curve averaged over the last REFERENCE_EPOCHS
+  epochs (96-100): one epoch's accuracy moves by about a point, and a reference that moves
+  with it would make every threshold noise.
+- The running mean is the curve's trailing mean over RUNNING epochs.
+- `settle_epoch`: the first epoch from which the running mean stays within SETTLE_POINTS of
+  the reference for every later epoch.
 - `budget`: the fewest epochs E at which every cell's curve is within BUDGET_POINTS of its
-  reference, at E and at every epoch after it (an epoch that passes by chance between
-  failing ones is not a budget).
+  reference, and from which its running mean stays within BUDGET_POINTS (an epoch that
+  passes by chance between failing ones is not a budget).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import pandas as pd
 SETTLE_POINTS = 1.0
 BUDGET_POINTS = 1.5
 RUNNING = 5
+REFERENCE_EPOCHS = 5
 
 
 def load(out_dir: Path) -> pd.DataFrame:
@@ -36,12 +39,30 @@ def curves(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({"mean": g.mean(), "units": g.size()}).reset_index()
 
 
+def reference(mean: np.ndarray) -> float:
+    return float(np.mean(mean[-REFERENCE_EPOCHS:]))
+
+
+def running(mean: np.ndarray) -> np.ndarray:
+    return pd.Series(mean).rolling(RUNNING, min_periods=1).mean().to_numpy()
+
+
 def _last_passing_run(ok: np.ndarray) -> int | None:
     """Index from which `ok` is True to the end, or None."""
     if not ok[-1]:
         return None
     bad = np.flatnonzero(~ok)
     return 0 if len(bad) == 0 else int(bad[-1]) + 1
+
+
+def _suffix_all(ok: np.ndarray) -> np.ndarray:
+    """ok_from[i]: ok holds at i and at every later index."""
+    return np.flip(np.logical_and.accumulate(np.flip(ok)))
+
+
+def _first_or_end(ok: np.ndarray) -> int:
+    hit = np.flatnonzero(ok)
+    return int(hit[0]) if len(hit) else len(ok) - 1
 
 
 def summary(df: pd.DataFrame, expected_units: dict[tuple[str, str], int] | None = None) -> pd.DataFrame:
@@ -51,9 +72,8 @@ def summary(df: pd.DataFrame, expected_units: dict[tuple[str, str], int] | None 
     for (model, cell), c in curves(df).groupby(["model", "cell"], sort=False):
         c = c.sort_values("epoch")
         mean = c["mean"].to_numpy()
-        ref = mean[-1]
-        running = pd.Series(mean).rolling(RUNNING, min_periods=1).mean().to_numpy()
-        i = _last_passing_run(np.abs(running - ref) <= SETTLE_POINTS)
+        ref = reference(mean)
+        i = _last_passing_run(np.abs(running(mean) - ref) <= SETTLE_POINTS)
         units = df[(df["model"] == model) & (df["cell"] == cell)]
         n_units = units[["seed", "fold"]].drop_duplicates().shape[0]
         epochs = int(units["epochs"].max())
@@ -66,15 +86,18 @@ def summary(df: pd.DataFrame, expected_units: dict[tuple[str, str], int] | None 
 
 
 def budget(df: pd.DataFrame, model: str, tolerance: float = BUDGET_POINTS) -> int | None:
-    """Fewest epochs at which every cell of `model` is, and stays, within `tolerance` points
-    of its own last-epoch mean (None when no cell of the model is recorded)."""
+    """Fewest epochs at which every cell of `model` is within `tolerance` points of its
+    epoch-100 level and from which its running mean stays so (None: no cell recorded)."""
     c = curves(df[df["model"] == model])
     if c.empty:
         return None
     wide = c.pivot(index="epoch", columns="cell", values="mean").sort_index()
-    ok = (wide.sub(wide.iloc[-1], axis=1).abs() <= tolerance).all(axis=1).to_numpy()
-    i = _last_passing_run(ok)
-    return int(wide.index[i]) if i is not None else int(wide.index[-1])
+    refs = wide.apply(lambda col: reference(col.to_numpy()))
+    now = (wide.sub(refs, axis=1).abs() <= tolerance).to_numpy()
+    smooth = wide.apply(lambda col: pd.Series(running(col.to_numpy()), index=col.index))
+    stays = (smooth.sub(refs, axis=1).abs() <= tolerance).to_numpy()
+    first = [max(_first_or_end(now[:, j] & _suffix_all(stays[:, j])), 0) for j in range(wide.shape[1])]
+    return int(wide.index[max(first)])
 
 
 def gap_at(df: pd.DataFrame, model: str, epochs: int) -> pd.DataFrame:
@@ -84,6 +107,7 @@ def gap_at(df: pd.DataFrame, model: str, epochs: int) -> pd.DataFrame:
     for cell, g in c.groupby("cell", sort=False):
         g = g.set_index("epoch")["mean"].sort_index()
         at = g.loc[min(epochs, g.index.max())]
-        out.append({"model": model, "cell": cell, "epochs": epochs, "at_budget": at, "reference": g.iloc[-1],
-                    "gap": at - g.iloc[-1]})
+        ref = reference(g.to_numpy())
+        out.append({"model": model, "cell": cell, "epochs": epochs, "at_budget": at, "reference": ref,
+                    "gap": at - ref})
     return pd.DataFrame(out)

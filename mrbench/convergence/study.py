@@ -131,9 +131,35 @@ def _worker_init() -> None:
     torch.set_num_threads(1)
 
 
+def restore(units: list[Unit], configs: dict, out_dir: Path, published: Path | None) -> int:
+    """Units recorded in the published study CSV (same config digest) are written back into
+    `out_dir`, so a fresh checkout resumes where the published study stopped."""
+    import pandas as pd
+
+    if published is None or not Path(published).exists():
+        return 0
+    df = pd.read_csv(published)
+    n = 0
+    for u in units:
+        path, want = unit_file(out_dir, u), digest(configs[u.name])
+        if is_done(path, want):
+            continue
+        rows = df[(df["cell"] == u.cell.name) & (df["model"] == u.model) & (df["seed"] == u.seed)
+                  & (df["fold"] == u.fold) & (df["config_digest"] == want)]
+        if rows.empty or int(rows["epoch"].max()) != int(rows["epochs"].iloc[0]):
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        rows.sort_values("epoch")[COLUMNS].to_csv(tmp, index=False)
+        os.replace(tmp, path)
+        n += 1
+    return n
+
+
 def run(units: list[Unit], out_dir: Path, workers: int = 2, extra: tuple[str, ...] = (),
-        log_mlflow: bool = True) -> int:
-    """Train every unit not already in `out_dir`; returns the number of failures."""
+        log_mlflow: bool = True, published: Path | None = None) -> int:
+    """Train every unit not already in `out_dir` (or in the `published` CSV); returns the
+    number of failures."""
     from tqdm import tqdm
 
     from mrbench.convergence.tracking import StudyRun
@@ -144,7 +170,10 @@ def run(units: list[Unit], out_dir: Path, workers: int = 2, extra: tuple[str, ..
         from omegaconf import OmegaConf
 
         configs[u.name] = OmegaConf.to_container(unit_config(u, extra), resolve=True)
+    restored = restore(units, configs, out_dir, published)
     todo = [u for u in units if not is_done(unit_file(out_dir, u), digest(configs[u.name]))]
+    if restored:
+        print(f"convergence study: {restored} unit(s) restored from {published}", flush=True)
     print(f"convergence study: {len(units)} units, {len(units) - len(todo)} already recorded in {out_dir}, "
           f"{len(todo)} to train on {workers} worker(s)", flush=True)
     if not todo:
