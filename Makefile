@@ -10,7 +10,7 @@ DATA_ROOT ?=
 PYTEST_ARGS ?=
 BENCH_ARGS ?=
 
-.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env
+.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,10 +45,15 @@ JEMALLOC := /usr/lib/x86_64-linux-gnu/libjemalloc.so.2
 PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
 
 # The paper's six tables: sweeps (finished grid points are skipped), then the report.
-#   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed
+#   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed  TABLES=1,2
 # ORIGINAL=/path/to/mr-gan adds the authors' own models beside each table's (same folds).
 tables: $(STAMP)
-	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(ORIGINAL),--with-original) $(OVERRIDES)
+	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) $(OVERRIDES)
+
+# The convergence study (hours; resumable): trains, then writes the table and figure (README).
+convergence: $(STAMP)
+	$(PRELOAD) $(PY) -m mrbench.convergence run
+	$(PY) -m mrbench.convergence report
 
 # glibc malloc page-faults on the GAN's large temporaries; jemalloc removes that (optional).
 jemalloc:
