@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/ is n
 
 from benchmarks import bench, flops, original_timing, projection, workers  # noqa: E402
 from benchmarks.reference_loop import reference_fit  # noqa: E402
+from mrbench.convergence.__main__ import quick_epochs  # noqa: E402
 from mrbench.gan import GANClassifier  # noqa: E402
 
 SMALL = dict(disc_hidden=(64, 32), gen_hidden=(32, 32), noise_dim=16)
@@ -46,9 +47,11 @@ def test_projection_counts_the_papers_grid_from_the_configs():
         counts[profile] = {m: sum(j["folds"] for j in jobs if j["model"] == m)
                            for m in ("gan", "mlp", "svm")}
         epochs = {m: {j["epochs"] for j in jobs if j["model"] == m} for m in ("gan", "mlp")}
-        assert epochs == ({"gan": {100}, "mlp": {100}} if profile == "paper" else {"gan": {1}, "mlp": {5}})
+        want = {m: {e} for m, e in quick_epochs().items()} if profile == "quick" else {"gan": {100}, "mlp": {100}}
+        assert epochs == want
     assert counts["paper"] == {"gan": 1266, "mlp": 804, "svm": 804}
-    assert counts["quick"] == {"gan": 242, "mlp": 88, "svm": 88}
+    # quick: 3 of 6 folds (tables 1, 2, 5, 6) and 6 of 72 (tables 3, 4)
+    assert counts["quick"] == {"gan": (49 + 28 + 14) * 3 + 10 * 6, "mlp": 14 * 3 + 10 * 6, "svm": 14 * 3 + 10 * 6}
     widths = {j["n_features"] for j in projection.grid_trainings("paper")}
     assert {400, 800, 1200, 2432, 3632, 128 * 94} <= widths  # 1 s of microphone: 12,032
 

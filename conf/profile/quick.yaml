@@ -1,18 +1,25 @@
 # @package _global_
-# The same grid on the full data with smaller budgets: 2 of the 6 folds, 6 of the 72
-# leave-one-object-out folds (one held-out object per material), one GAN epoch (120
-# iterations instead of 12,000) and 5 MLP epochs. Indicative numbers, not the paper's protocol.
+# The same grid on the full data with budgets chosen by the convergence study, not by the clock:
+# `python -m mrbench.convergence check` reads docs/convergence/convergence.csv (the study's
+# own per-epoch numbers) and passes only if every study cell, at these epochs, is within 1.5
+# points of its epoch-100 level.
+# Chosen 2026-12-18 from that CSV (sha256 7d323ce00f3a..., 32 units; MLflow run
+# 7c92b409cb374a2aaed0657478ec8ee1 of experiment mrbench-convergence on the machine that ran it,
+# commit 40f1013): GAN cells ft_kfold_100, ft_kfold_4, ft_loo_4, ft_pool_0, ft_pool_960; the
+# cells not yet run (see the README) may raise these numbers.
+# Folds are cut before epochs: 3 of the 6 folds (3 is the fewest a verdict accepts) and 6 of
+# the 72 leave-one-object-out folds (one held-out object per material).
 # `model_params.<model>` sets those parameters of that model only (by name, top level).
 profile:
   name: quick
   cap_unlabeled_pool: false
   max_folds:
-    kfold6: 2
+    kfold6: 3
     loo: 6
   model_params:
     gan:
-      epochs: 1
+      epochs: 95
     original_gan:
-      epochs: 1
+      epochs: 95
     mlp:
-      epochs: 5
+      epochs: 75
