@@ -55,6 +55,7 @@ def project(profile: str, gan_s_per_iter_1200: float, mlp_s_per_iter_1200: float
     mlp_ref = mlp_flops(1200, shape)
     totals = {"gan": 0.0, "mlp": 0.0, "svm": 0.0}
     counts = {"gan": 0, "mlp": 0, "svm": 0}
+    by_table: dict[int, float] = {}
     for j in grid_trainings(profile):
         n_runs = j["folds"]
         if j["model"] == "gan":
@@ -68,4 +69,6 @@ def project(profile: str, gan_s_per_iter_1200: float, mlp_s_per_iter_1200: float
             s = svm_coef * j["n_features"] * j["n_labeled"] * (j["n_labeled"] + j["n_test"])
         totals[j["model"]] += s * n_runs
         counts[j["model"]] += n_runs
-    return {"trainings": counts, "seconds": totals, "total_seconds": sum(totals.values())}
+        by_table[j["table"]] = by_table.get(j["table"], 0.0) + s * n_runs
+    return {"trainings": counts, "seconds": totals, "total_seconds": sum(totals.values()),
+            "seconds_by_table": by_table}

@@ -6,6 +6,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import pandas as pd
 import yaml
 
 from mrbench.convergence import analysis
@@ -30,16 +31,23 @@ def _count(us) -> dict:
 
 
 def _markdown(summary, budgets) -> str:
-    lines = ["| model | cell | features | units | epoch 1 | epoch-100 mean | within 1 point from epoch |",
+    """The README's table: every (cell, model) of the study in CELLS order, run or not."""
+    lines = ["| model | cell | features | units | epoch 1 | epoch-100 level | within 1 point from epoch |",
              "|---|---|---:|---:|---:|---:|---:|"]
-    for _, r in summary.iterrows():
-        settle = "never" if r["settle_epoch"] is None or r["settle_epoch"] != r["settle_epoch"] else int(r["settle_epoch"])
-        done = "" if r["complete"] else " (incomplete)"
-        lines.append(f"| {r['model']} | {r['cell']}{done} | {r['n_features']:,} | {r['units']} | {r['epoch_1']:.1f} | "
-                     f"{r['reference']:.1f} | {settle} |")
+    found = {(r["model"], r["cell"]): r for _, r in summary.iterrows()}
+    for cell in by_name(None):
+        for model in cell.models:
+            r = found.get((model, cell.name))
+            if r is None:
+                lines.append(f"| {model} | {cell.name} | {cell.features:,} | 0 | | | not run yet |")
+                continue
+            settle = "never" if pd.isna(r["settle_epoch"]) else int(r["settle_epoch"])
+            done = "" if r["complete"] else " (incomplete)"
+            lines.append(f"| {model} | {cell.name}{done} | {r['n_features']:,} | {r['units']} | {r['epoch_1']:.1f} | "
+                         f"{r['reference']:.1f} | {settle} |")
     lines.append("")
-    lines.append(", ".join(f"{m}: every cell within {analysis.BUDGET_POINTS:g} points of epoch 100 from epoch {b}"
-                           for m, b in budgets.items() if b is not None))
+    lines.append("; ".join(f"{m.upper()}: every recorded cell within {analysis.BUDGET_POINTS:g} points of its "
+                           f"epoch-100 level from epoch {b}" for m, b in budgets.items() if b is not None))
     return "\n".join(lines)
 
 
@@ -62,17 +70,17 @@ def cmd_report(a) -> int:
     csv_path = out / "convergence.csv"
     df.to_csv(csv_path, index=False)
     summary.to_csv(out / "summary.csv", index=False)
-    n = int(summary["complete"].sum())
+    n, want = int(summary["complete"].sum()), len(_expected(by_name(None), ("gan", "mlp")))
     fig = draw(df, budgets, out / "convergence.png",
-               f"convergence study on {df['data_source'].iloc[0]} data, {n} of {len(summary)} cells complete; "
-               f"CPU {df['cpu'].iloc[0]}")
+               f"convergence study on {df['data_source'].iloc[0]} data: {n} of the study's {want} (cell, model) "
+               f"pairs recorded; CPU {df['cpu'].iloc[0]}")
     table = _markdown(summary, budgets)
     (out / "summary.md").write_text(table + "\n")
     print(table)
     if not a.no_mlflow:
         from mrbench.convergence.tracking import StudyRun
 
-        StudyRun(out).attach([csv_path, out / "summary.csv", fig], finished=bool(summary["complete"].all()))
+        StudyRun(out).attach([csv_path, out / "summary.csv", fig], finished=n == want)
     if a.publish:
         PUBLISHED.mkdir(parents=True, exist_ok=True)
         for p in (csv_path, fig, out / "summary.md"):

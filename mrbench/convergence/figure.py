@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from mrbench.convergence.analysis import curves  # noqa: E402
+from mrbench.convergence.analysis import curves, reference  # noqa: E402
 
 
 def draw(df, budgets: dict[str, int | None], path: Path, title: str) -> Path:
@@ -20,14 +20,14 @@ def draw(df, budgets: dict[str, int | None], path: Path, title: str) -> Path:
             g = g.sort_values("epoch")
             colour = f"C{i % 10}"
             ax.plot(g["epoch"], g["mean"], color=colour, lw=1.4, label=f"{cell} ({int(g['units'].max())} units)")
-            ax.axhline(g["mean"].iloc[-1], color=colour, ls=":", lw=1)
+            ax.axhline(reference(g["mean"].to_numpy()), color=colour, ls=":", lw=1)
         b = budgets.get(model)
         if b:
             ax.axvline(b, color="k", ls="--", lw=1)
-            ax.text(b, ax.get_ylim()[0], f" quick: {b} epochs", va="bottom", fontsize=9)
+            ax.text(b, ax.get_ylim()[1], f"quick: {b} epochs ", va="top", ha="right", fontsize=9)
         ax.set_xlabel("epoch")
         ax.set_ylabel("test accuracy (%), mean over seeds x folds")
-        ax.set_title(f"{model.upper()}: dotted = its epoch-{int(c['epoch'].max())} level")
+        ax.set_title(f"{model.upper()}: dotted = each cell's epoch-100 level (mean of epochs 96-100)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(title, fontsize=10)
