@@ -3,7 +3,7 @@
 # `python -m mrbench.convergence check` reads docs/convergence/convergence.csv (the study's
 # own per-epoch numbers) and passes only if every study cell, at these epochs, is within 1.5
 # points of its epoch-100 level.
-# Chosen 2026-12-18 from that CSV (sha256 7d323ce00f3a..., 32 units; MLflow run
+# Chosen 2026-12-18 from that CSV (sha256 40b9bbb03c20..., 40 units; MLflow run
 # 7c92b409cb374a2aaed0657478ec8ee1 of experiment mrbench-convergence on the machine that ran it,
 # commit 40f1013): GAN cells ft_kfold_100, ft_kfold_4, ft_loo_4, ft_pool_0, ft_pool_960; the
 # cells not yet run (see the README) may raise these numbers.
@@ -22,4 +22,4 @@ profile:
     original_gan:
       epochs: 95
     mlp:
-      epochs: 75
+      epochs: 85
