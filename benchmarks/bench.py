@@ -72,6 +72,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
     dtypes = ("float32", "bfloat16")
     pair_samples = {dt: [] for dt in dtypes}
     two_thread_samples = {dt: [] for dt in dtypes}
+    stacked = {dt: [] for dt in dtypes}
     for r in range(repeats):
         for name, (spec, use_je) in variants.items():
             s = workers.run_one(spec, use_je)["seconds"] / iterations
@@ -88,9 +89,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
                 log(f"  repeat {r + 1}/{repeats} {dt:8s} 2 procs x 1 thread "
                     f"{1e3 * pair_samples[dt][-1]:8.2f} ms/iter per model; "
                     f"1 proc x 2 threads {1e3 * two:8.2f}")
-    stacked = {dt: [] for dt in dtypes}
-    if not cuda:  # the folds of a grid point as one stacked model vs one model at a time, one thread
-        for r in range(repeats):
+        if not cuda:  # a grid point's folds as one stacked model, interleaved with the single-model runs
             for dt in dtypes:
                 spec, use_je = variants[f"optimised_{dt}"]
                 t = workers.run_one({**spec, "n_models": STACKED_FOLDS}, use_je)["seconds"] / iterations

@@ -4,7 +4,6 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
-from pathlib import Path
 
 from benchmarks.workers import JEMALLOC
 
@@ -12,20 +11,11 @@ from benchmarks.workers import JEMALLOC
 def machine_info() -> dict:
     import torch
 
-    from mrbench import fast_noise
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-        flags = next((ln.split(":", 1)[1].split() for ln in
-                      Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")), [])
-    except OSError:
-        flags = []
+    from mrbench import cpu, fast_noise
+    flags = cpu.flags()
     return {
         "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "cpu": cpu, "cores": os.cpu_count(), "torch": torch.__version__,
+        "cpu": cpu.model_name(), "cores": os.cpu_count(), "torch": torch.__version__,
         "torch_default_threads": torch.get_num_threads(), "python": platform.python_version(),
         "isa": [f for f in ("avx2", "avx512f", "avx512_bf16", "amx_bf16") if f in flags],
         "jemalloc": os.path.exists(JEMALLOC),

@@ -170,7 +170,6 @@ def run(original, model="svm", modality="force_temperature", labeled_pct=4.0, se
 
 def main(argv=None) -> int:
     import os
-    import platform
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks.parity",
                                  description=__doc__.split("\n")[0])
@@ -202,9 +201,9 @@ def main(argv=None) -> int:
     res = run(a.original, a.model, a.modality, a.labeled_pct, a.seeds, a.epochs, a.cache_dir,
               a.threads, log=lambda s: print(s, flush=True),
               gan_params=parse_params(a.gan_params))
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
-                .splitlines() if ln.startswith("model name")), platform.processor())
-    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": cpu,
+    from mrbench.cpu import model_name
+
+    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": model_name(),
                       "cores": os.cpu_count(), "seconds": time.time() - t0}
     for k, v in res["summary"].items():
         if isinstance(v, dict):
@@ -218,7 +217,7 @@ def main(argv=None) -> int:
     out = Path(a.output or ROOT / "reports" / f"parity_{a.model}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
-    print(f"wrote {out} ({res['machine']['date']}, {cpu}, {res['machine']['seconds']:.0f} s)")
+    print(f"wrote {out} ({res['machine']['date']}, {res['machine']['cpu']}, {res['machine']['seconds']:.0f} s)")
     return 0
 
 

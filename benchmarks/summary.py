@@ -1,7 +1,7 @@
 """The bench's printed report: one line per variant, speed-ups, peaks, projections."""
 from __future__ import annotations
 
-from mrbench.bench_record import USEFUL_SPEEDUP
+from mrbench.bench_record import USEFUL_SPEEDUP, stacking_gain
 
 
 def _fmt_h(s):
@@ -35,7 +35,7 @@ def report(res: dict) -> str:
                      + f" at {res['bandwidth']['gb_per_s']:.1f} GB/s copy bandwidth); bf16 path "
                      + f"{res.get('bf16_path', '?')}")
     for dt, fb in res.get("fold_batching", {}).items():
-        gain = fb["single_ms_per_iter"] / fb["stacked_ms_per_model_iter"]
+        gain = stacking_gain(fb)
         lines.append(f"{dt} stacked folds: {fb['folds']} folds as one model {fb['stacked_ms_per_model_iter']:.2f} "
                      f"ms/iter per model vs one at a time {fb['single_ms_per_iter']:.2f} ({gain:.2f}x): the runner "
                      f"{'stacks' if gain >= USEFUL_SPEEDUP else 'does not stack'} folds on this CPU (batch_folds=auto)")

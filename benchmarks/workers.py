@@ -2,7 +2,8 @@
 between the variants of one bench run; ``python -m benchmarks.workers SPEC_JSON`` is the child.
 
 Tasks: 'train' (seconds for some iterations of the reference loop, ``GANClassifier``, M folds
-stacked into one ``GANClassifier.fit_folds`` model, or the MLP), 'bandwidth' (copy GB/s), 'peak' (matmul throughput of the step's own shapes), 'svm' (one RBF-SVM fit + predict).
+stacked into one ``GANClassifier.fit_folds`` model, or the MLP), 'bandwidth' (copy GB/s),
+'peak' (matmul throughput of the step's own shapes), 'svm' (one RBF-SVM fit + predict).
 """
 from __future__ import annotations
 

@@ -28,6 +28,12 @@ def load(record: Path | None = None) -> tuple[dict | None, str]:
     return res, ""
 
 
+def stacking_gain(fold_batching: dict) -> float:
+    """Per-model speed-up of stacked folds over one model at a time, from one precision's
+    `fold_batching` entry of a bench result."""
+    return fold_batching["single_ms_per_iter"] / fold_batching["stacked_ms_per_model_iter"]
+
+
 def stacking_pays(precision: str, record: Path | None = None) -> tuple[bool, str]:
     """Whether the bench found folds stacked into one model faster per model than one model at
     a time (one thread, this precision) on this CPU."""
@@ -37,5 +43,5 @@ def stacking_pays(precision: str, record: Path | None = None) -> tuple[bool, str
     fb = res.get("fold_batching", {}).get(precision)
     if not fb:
         return False, f"bench record without a stacked-folds measurement for {precision}"
-    gain = fb["single_ms_per_iter"] / fb["stacked_ms_per_model_iter"]
+    gain = stacking_gain(fb)
     return gain >= USEFUL_SPEEDUP, f"bench: stacked folds {gain:.2f}x per model ({precision})"

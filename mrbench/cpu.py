@@ -14,16 +14,16 @@ BF16_PATHS = ("amx", "avx512_bf16", "none")
 
 @functools.lru_cache(maxsize=1)
 def _cpuinfo() -> tuple[str, frozenset[str]]:
-    name, flags = platform.processor() or platform.machine(), frozenset()
+    name, flags = None, frozenset()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name") and name in ("", platform.processor() or platform.machine()):
+            if line.startswith("model name") and name is None:
                 name = line.split(":", 1)[1].strip()
             elif line.startswith("flags") and not flags:
                 flags = frozenset(line.split(":", 1)[1].split())
     except OSError:
         pass
-    return name, flags
+    return name or platform.processor() or platform.machine(), flags
 
 
 def model_name() -> str:

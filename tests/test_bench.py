@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/ is n
 from benchmarks import bench, flops, original_timing, projection, workers  # noqa: E402
 from benchmarks.reference_loop import reference_fit  # noqa: E402
 from mrbench.convergence.__main__ import quick_epochs  # noqa: E402
+from mrbench.cpu import BF16_PATHS  # noqa: E402
 from mrbench.gan import GANClassifier  # noqa: E402
 
 SMALL = dict(disc_hidden=(64, 32), gen_hidden=(32, 32), noise_dim=16)
@@ -87,7 +88,7 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
     text = capsys.readouterr().out
     assert "speed-up" in text
-    assert res["bandwidth"]["gb_per_s"] > 0 and res["bf16_path"] in ("amx", "avx512_bf16", "none")
+    assert res["bandwidth"]["gb_per_s"] > 0 and res["bf16_path"] in BF16_PATHS
     for dt in ("float32", "bfloat16"):
         r = res["roofline"][dt]
         assert r["floor_ms"] == pytest.approx(r["matmul_ms"] + r["memory_ms"]) and r["times_floor"] > 0

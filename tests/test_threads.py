@@ -2,7 +2,7 @@
 import json
 
 from mrbench import threads
-from mrbench.cpu import bf16_path, cpu_summary, model_name
+from mrbench.cpu import BF16_PATHS, bf16_path, cpu_summary, model_name
 
 
 def _record(tmp_path, one_ms, two_ms, cpu=None):
@@ -33,7 +33,7 @@ def test_the_bench_caps_threads_when_a_second_one_did_not_help(tmp_path):
 
 
 def test_cpu_path_is_named():
-    assert bf16_path() in ("amx", "avx512_bf16", "none")
+    assert bf16_path() in BF16_PATHS
     assert cpu_summary().endswith(f"[{bf16_path()}]")
 
 

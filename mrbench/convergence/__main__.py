@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 import shutil
 import sys
 from pathlib import Path
@@ -11,23 +12,17 @@ import yaml
 
 from mrbench.convergence import analysis
 from mrbench.convergence.cells import by_name, units
+from mrbench.convergence.thresholds import PUBLISHED_CSV
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = Path("studies/convergence")
-PUBLISHED = ROOT / "docs" / "convergence"
+PUBLISHED = PUBLISHED_CSV.parent
 QUICK = ROOT / "conf" / "profile" / "quick.yaml"
 
 
 def _expected(cells, models) -> dict:
-    return {(u.model, u.cell.name): n for u, n in _count(units(cells, models)).items()}
-
-
-def _count(us) -> dict:
-    out: dict = {}
-    for u in us:
-        key = next((k for k in out if k.model == u.model and k.cell == u.cell), u)
-        out[key] = out.get(key, 0) + 1
-    return out
+    """(model, cell) -> units the study holds for it."""
+    return Counter((u.model, u.cell.name) for u in units(cells, models))
 
 
 def _markdown(summary, budgets) -> str:
@@ -96,8 +91,6 @@ def quick_epochs(profile: Path = QUICK) -> dict[str, int]:
 
 def check(csv_path: Path, profile: Path = QUICK) -> tuple[bool, str]:
     """Every recorded cell at the profile's epochs within BUDGET_POINTS of its epoch-100 mean."""
-    import pandas as pd
-
     df = pd.read_csv(csv_path)
     lines, ok = [], True
     for model, epochs in quick_epochs(profile).items():

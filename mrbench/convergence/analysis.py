@@ -47,22 +47,14 @@ def running(mean: np.ndarray) -> np.ndarray:
     return pd.Series(mean).rolling(RUNNING, min_periods=1).mean().to_numpy()
 
 
-def _last_passing_run(ok: np.ndarray) -> int | None:
-    """Index from which `ok` is True to the end, or None."""
-    if not ok[-1]:
-        return None
-    bad = np.flatnonzero(~ok)
-    return 0 if len(bad) == 0 else int(bad[-1]) + 1
-
-
 def _suffix_all(ok: np.ndarray) -> np.ndarray:
     """ok_from[i]: ok holds at i and at every later index."""
     return np.flip(np.logical_and.accumulate(np.flip(ok)))
 
 
-def _first_or_end(ok: np.ndarray) -> int:
+def _first(ok: np.ndarray) -> int | None:
     hit = np.flatnonzero(ok)
-    return int(hit[0]) if len(hit) else len(ok) - 1
+    return int(hit[0]) if len(hit) else None
 
 
 def summary(df: pd.DataFrame, expected_units: dict[tuple[str, str], int] | None = None) -> pd.DataFrame:
@@ -73,7 +65,7 @@ def summary(df: pd.DataFrame, expected_units: dict[tuple[str, str], int] | None 
         c = c.sort_values("epoch")
         mean = c["mean"].to_numpy()
         ref = reference(mean)
-        i = _last_passing_run(np.abs(running(mean) - ref) <= SETTLE_POINTS)
+        i = _first(_suffix_all(np.abs(running(mean) - ref) <= SETTLE_POINTS))
         units = df[(df["model"] == model) & (df["cell"] == cell)]
         n_units = units[["seed", "fold"]].drop_duplicates().shape[0]
         epochs = int(units["epochs"].max())
@@ -96,8 +88,9 @@ def budget(df: pd.DataFrame, model: str, tolerance: float = BUDGET_POINTS) -> in
     now = (wide.sub(refs, axis=1).abs() <= tolerance).to_numpy()
     smooth = wide.apply(lambda col: pd.Series(running(col.to_numpy()), index=col.index))
     stays = (smooth.sub(refs, axis=1).abs() <= tolerance).to_numpy()
-    first = [max(_first_or_end(now[:, j] & _suffix_all(stays[:, j])), 0) for j in range(wide.shape[1])]
-    return int(wide.index[max(first)])
+    last = len(wide) - 1  # a cell that never settles needs the whole budget
+    first = [_first(now[:, j] & _suffix_all(stays[:, j])) for j in range(wide.shape[1])]
+    return int(wide.index[max(last if f is None else f for f in first)])
 
 
 def gap_at(df: pd.DataFrame, model: str, epochs: int) -> pd.DataFrame:

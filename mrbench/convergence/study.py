@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import csv
 import functools
-import sys
 import hashlib
 import json
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
@@ -29,8 +29,6 @@ from mrbench.convergence.cells import FOLDS, MAX_FOLDS, Unit
 COLUMNS = ["cell", "model", "seed", "fold", "epoch", "test_accuracy", "train_accuracy", "seconds",
            "n_features", "protocol", "modality", "labeled_pct", "unlabeled_per_class", "n_train", "n_labeled",
            "n_test", "test_group", "epochs", "precision", "data_source", "config_digest", "cpu", "code_version"]
-EXPERIMENT = "mrbench-convergence"
-
 
 def unit_config(unit: Unit, extra: tuple[str, ...] = ()):
     """The unit's grid point as the runner would compose it (budget of the paper profile)."""
@@ -59,12 +57,6 @@ def is_done(path: Path, want_digest: str) -> bool:
     return first is not None and first.get("config_digest") == want_digest
 
 
-def _cpu() -> str:
-    from mrbench.cpu import cpu_summary
-
-    return cpu_summary()
-
-
 def train_unit(unit: Unit, cfg_container: dict, out_path: str) -> dict:
     """Worker: train one model on one fold with a per-epoch eval set; write its CSV atomically."""
     import torch
@@ -72,6 +64,7 @@ def train_unit(unit: Unit, cfg_container: dict, out_path: str) -> dict:
     from sklearn.preprocessing import StandardScaler
 
     from mrbench import provenance
+    from mrbench.cpu import cpu_summary
     from mrbench.evaluation import fit_rows
     from mrbench.runner import build_estimator, folds_of, load_features
 
@@ -99,7 +92,7 @@ def train_unit(unit: Unit, cfg_container: dict, out_path: str) -> dict:
               "n_train": len(rows), "n_labeled": int((labels != -1).sum()), "n_test": len(fold.test),
               "test_group": fold.test_group, "epochs": int(cfg.model.epochs),
               "precision": cfg.model.get("precision", ""), "data_source": cfg.data.source,
-              "config_digest": digest(cfg_container), "cpu": _cpu(), "code_version": provenance.code_version()}
+              "config_digest": digest(cfg_container), "cpu": cpu_summary(), "code_version": provenance.code_version()}
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
@@ -160,16 +153,13 @@ def run(units: list[Unit], out_dir: Path, workers: int = 2, extra: tuple[str, ..
         log_mlflow: bool = True, published: Path | None = None) -> int:
     """Train every unit not already in `out_dir` (or in the `published` CSV); returns the
     number of failures."""
+    from omegaconf import OmegaConf
     from tqdm import tqdm
 
     from mrbench.convergence.tracking import StudyRun
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    configs = {}
-    for u in units:
-        from omegaconf import OmegaConf
-
-        configs[u.name] = OmegaConf.to_container(unit_config(u, extra), resolve=True)
+    configs = {u.name: OmegaConf.to_container(unit_config(u, extra), resolve=True) for u in units}
     restored = restore(units, configs, out_dir, published)
     todo = [u for u in units if not is_done(unit_file(out_dir, u), digest(configs[u.name]))]
     if restored:

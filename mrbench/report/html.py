@@ -18,6 +18,7 @@ from mrbench.report.cells import CI_METHOD
 from mrbench.report.compare import BETTER, WORSE
 from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, model_label, modality_label
 from mrbench.report.tables import MISSING, Meta, _col_label, _signed, legend
+from mrbench.report.verdicts import INCONCLUSIVE_RULE
 
 UI_URL_ENV = "MRBENCH_UI_URL"
 FIGURE_CAPTIONS = {
@@ -99,7 +100,8 @@ def render(cells: pd.DataFrame, verdicts: pd.DataFrame, layouts: dict, meta: Met
                            for t in sorted(layouts)],
         verdicts=verdicts.to_dict("records"), figures=[_figure(p) for p in figures if p.suffix == ".png"],
         legend=legend(comparisons), better=BETTER, worse=WORSE, runs_link=runs_link,
-        simulated=meta.source == "simulated", ci_method=CI_METHOD)
+        simulated=meta.source == "simulated", ci_method=CI_METHOD,
+        inconclusive_rule=INCONCLUSIVE_RULE)
 
 
 def write(path: Path, **kwargs) -> Path:

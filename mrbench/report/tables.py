@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from mrbench.report.cells import EXTRA_COLUMNS, RESULT_COLUMNS
+from mrbench.report.cells import CI_METHOD, EXTRA_COLUMNS, RESULT_COLUMNS
 from mrbench.report.compare import BETTER, WORSE
 from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, Layout, model_label, modality_label
+from mrbench.report.verdicts import INCONCLUSIVE_RULE
 
 MISSING = "—"
 UNITS = {"labeled_pct": " %", "force_temperature_seconds": " s", "contact_mic_seconds": " s", "unlabeled_per_class": ""}
@@ -166,10 +167,7 @@ def verdicts_markdown(verdicts: pd.DataFrame, meta: Meta) -> str:
              f"Data: **{meta.data_text}**." + (" A verdict here says what the simulator-backed harness gives; "
                                                "it says nothing about the paper's real recordings."
                                                if meta.source == "simulated" else ""), ""]
-    from mrbench.report.cells import CI_METHOD
-
-    lines += [f"{CI_METHOD}. A verdict is inconclusive when its cells have fewer than 3 folds, a budget below the "
-              "convergence study's threshold, or data too small for the protocol.", ""]
+    lines += [f"{CI_METHOD}. {INCONCLUSIVE_RULE}.", ""]
     for _, v in verdicts.iterrows():
         paper = f" (paper: {v['paper']})" if v["paper"] else ""
         why = f". *Why inconclusive: {v['reason']}*" if v.get("reason") else ""

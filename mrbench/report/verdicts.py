@@ -44,6 +44,8 @@ MIN_FOLDS = 3
 ALL3 = "force_temperature_contact_mic"
 FT = "force_temperature"
 MIC = "contact_mic"
+INCONCLUSIVE_RULE = (f"A verdict is inconclusive when its cells have fewer than {MIN_FOLDS} folds, a budget below "
+                     "the convergence study's threshold, or data too small for the protocol")
 COLUMNS = ["claim", "status", "evidence", "paper", "reason", "profile", "data_source", "epochs", "n_folds"]
 
 
