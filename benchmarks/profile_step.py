@@ -46,6 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--precision", default="float32", choices=("float32", "bfloat16"))
     ap.add_argument("--iterations", type=int, default=40)
     ap.add_argument("--rows", type=int, default=25, help="ops shown")
+    ap.add_argument("--copies-by-shape", action="store_true",
+                    help="also list aten::copy_ (casts and copies) per input shape")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     from torch.profiler import ProfilerActivity, profile
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
     gan.fit(X, y)
     print(f"{args.precision}: {1e3 * (time.perf_counter() - t0) / args.iterations:.1f} ms/iteration "
           "(unprofiled)")
-    with profile(activities=[ProfilerActivity.CPU]) as prof:
+    with profile(activities=[ProfilerActivity.CPU], record_shapes=args.copies_by_shape) as prof:
         gan.fit(X, y)
     rows = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
     total = sum(e.self_cpu_time_total for e in rows) / 1e3 / args.iterations
@@ -78,6 +80,12 @@ def main(argv=None) -> int:
     for e in rows[: args.rows]:
         print(f"  {e.key[:48]:48s} {e.self_cpu_time_total / 1e3 / args.iterations:7.2f} ms "
               f"{e.count / args.iterations:6.1f} calls")
+    if args.copies_by_shape:
+        copies = [e for e in prof.key_averages(group_by_input_shape=True) if e.key == "aten::copy_"]
+        print("aten::copy_ per iteration, by input shapes:")
+        for e in sorted(copies, key=lambda e: e.self_cpu_time_total, reverse=True)[: args.rows]:
+            print(f"  {e.self_cpu_time_total / 1e3 / args.iterations:7.3f} ms "
+                  f"{e.count / args.iterations:6.1f} calls  {str(e.input_shapes)[:100]}")
     return 0
 
 

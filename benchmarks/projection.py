@@ -72,3 +72,35 @@ def project(profile: str, gan_s_per_iter_1200: float, mlp_s_per_iter_1200: float
         by_table[j["table"]] = by_table.get(j["table"], 0.0) + s * n_runs
     return {"trainings": counts, "seconds": totals, "total_seconds": sum(totals.values()),
             "seconds_by_table": by_table}
+
+
+def main(argv=None) -> int:
+    """`python -m benchmarks.projection`: the profiles' projected hours from a saved bench record
+    (reports/bench.json: per-model times of two single-thread processes, float32), with the grid
+    and budgets as `conf/` has them now; the SVM's coefficient is timed again (a few seconds)."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    from benchmarks import workers
+
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.projection", description=main.__doc__.split("\n")[0])
+    ap.add_argument("--bench", default=str(workers.ROOT / "reports" / "bench.json"))
+    a = ap.parse_args(argv)
+    r = json.loads(Path(a.bench).read_text())
+    n, n_test, d = 1000, 1200, 1200
+    svm_coef = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})["seconds"] / (
+        d * n * (n + n_test))
+    one = r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3
+    pair = r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3
+    mlp = r["mlp_ms_per_iteration_1200"] / 1e3
+    print(f"bench record {a.bench}: {r['machine']['cpu']}, {r['machine']['date']}; two single-thread processes")
+    for profile in ("quick", "paper"):
+        p = project(profile, pair, mlp * pair / one, svm_coef / 2)
+        tables = ", ".join(f"table {t} {s / 3600:.1f} h" for t, s in sorted(p["seconds_by_table"].items()))
+        print(f"{profile}: {p['total_seconds'] / 3600:.1f} h ({tables}); trainings {p['trainings']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
