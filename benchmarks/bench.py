@@ -45,8 +45,13 @@ STACKED_FOLDS = 2  # quick's 6-fold cells; what one make-tables process would st
 
 def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, svm=True,
           original=None, original_python=None, original_extra_epochs=2,
-          original_threads=None, log=print) -> dict:
-    """Measure every variant ``repeats`` times, interleaved; return all numbers (see module doc)."""
+          original_threads=None, bf16="auto", log=print) -> dict:
+    """Measure every variant ``repeats`` times, interleaved; return all numbers (see module doc).
+
+    ``bf16``: 'auto' trains the bfloat16 option only where the CPU has bf16 matmul instructions
+    (`mrbench.cpu.bf16_path`; elsewhere they are emulated, ~10x slower than float32, and the
+    measurement would take most of the bench's time to show a path nobody should take);
+    'yes' / 'no' force it."""
     machine = machine_info()  # the load at the start, before the bench adds its own
     shape = dict(TINY if tiny else PAPER)
     full_epoch = shape["n_rows"] // shape["batch"]
@@ -68,8 +73,11 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
                     "optimised_bfloat16": ({**base, "variant": "gan", "precision": "bfloat16"},
                                            False)}
     original = None if tiny or cuda else original
+    with_bf16 = {"yes": True, "no": False}.get(bf16, cuda or bf16_path() != "none")
+    if not with_bf16:
+        del variants["optimised_bfloat16"]
     samples = {k: [] for k in variants}
-    dtypes = ("float32", "bfloat16")
+    dtypes = ("float32", "bfloat16") if with_bf16 else ("float32",)
     pair_samples = {dt: [] for dt in dtypes}
     two_thread_samples = {dt: [] for dt in dtypes}
     stacked = {dt: [] for dt in dtypes}
@@ -111,7 +119,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
     res = {"machine": machine, "device": device, "shape": shape,
            "iterations_measured": iterations, "iterations_per_epoch": full_epoch,
            "repeats": repeats, "flops_per_iteration": flops, "bandwidth": bandwidth,
-           "bf16_path": bf16_path(), "variants": {}}
+           "bf16_path": bf16_path(), "bf16_measured": with_bf16, "variants": {}}
     for name, v in samples.items():
         s = best[name]
         res["variants"][name] = {
@@ -146,8 +154,9 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
     ref1 = best.get("reference_1thread", ref)
     opt = best["optimised_float32"]
     res["speedup"] = {"optimised_float32_vs_reference": ref / opt,
-                      "optimised_float32_vs_reference_same_threads": ref1 / opt,
-                      "optimised_bfloat16_vs_reference": ref / best["optimised_bfloat16"]}
+                      "optimised_float32_vs_reference_same_threads": ref1 / opt}
+    if with_bf16:
+        res["speedup"]["optimised_bfloat16_vs_reference"] = ref / best["optimised_bfloat16"]
     if not cuda and not tiny:
         timed = None
         if original:
@@ -203,6 +212,9 @@ def main(argv=None) -> int:
                     help="extra epochs of the difference measurement (see original_timing)")
     ap.add_argument("--original-threads", type=int, default=None,
                     help="OpenBLAS threads for the original (default: all cores, as they ran it)")
+    ap.add_argument("--bf16", choices=("auto", "yes", "no"), default="auto",
+                    help="train the bfloat16 option too (auto: only where the CPU has bf16 "
+                         "matmul instructions, see mrbench.cpu)")
     ap.add_argument("--output", default=str(ROOT / "reports" / "bench.json"))
     args = ap.parse_args(argv)
     if args.original and not args.tiny:
@@ -224,7 +236,7 @@ def main(argv=None) -> int:
                     svm=not args.no_svm, original=args.original,
                     original_python=args.original_python,
                     original_extra_epochs=args.original_epochs,
-                    original_threads=args.original_threads,
+                    original_threads=args.original_threads, bf16=args.bf16,
                     log=lambda s: print(s, flush=True))
     finally:
         workers.IN_PROCESS = False

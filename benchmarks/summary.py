@@ -29,11 +29,18 @@ def report(res: dict) -> str:
     if res.get("roofline"):
         rf = res["roofline"]
         lines.append("roofline: " + ", ".join(f"{dt} {r['times_floor']:.2f}x" for dt, r in rf.items())
+                     + ("" if "bfloat16" in rf else ", bfloat16 not measured (no bf16 matmul here)")
                      + " (time per iteration over its floor, one thread; floor = matmuls at their peak + "
                      + "; ".join(f"{dt} {r['matmul_ms']:.1f} + {r['memory_ms']:.1f} ms for "
                                  f"{r['bytes_per_iteration'] / 1e6:.0f} MB" for dt, r in rf.items())
                      + f" at {res['bandwidth']['gb_per_s']:.1f} GB/s copy bandwidth); bf16 path "
                      + f"{res.get('bf16_path', '?')}")
+    if not res.get("bf16_measured", True):
+        pk = res["matmul_peak"].get("threads_1", {})
+        rate = (f": its bf16 matmuls run at {pk['bfloat16']['step_matmul_gflops']:.0f} GFLOP/s against "
+                f"float32's {pk['float32']['step_matmul_gflops']:.0f}" if "bfloat16" in pk else "")
+        lines.append(f"bfloat16: not trained (bf16 path {res.get('bf16_path', '?')}: no bf16 matmul "
+                     f"instructions on this CPU{rate}; float32 is the path here; `--bf16 yes` times it anyway)")
     for dt, fb in res.get("fold_batching", {}).items():
         gain = stacking_gain(fb)
         lines.append(f"{dt} stacked folds: {fb['folds']} folds as one model {fb['stacked_ms_per_model_iter']:.2f} "
@@ -41,8 +48,9 @@ def report(res: dict) -> str:
                      f"{'stacks' if gain >= USEFUL_SPEEDUP else 'does not stack'} folds on this CPU (batch_folds=auto)")
     sp = res["speedup"]
     lines.append(f"speed-up float32 optimised vs reference: {sp['optimised_float32_vs_reference']:.2f}x "
-                 f"(same threads: {sp['optimised_float32_vs_reference_same_threads']:.2f}x); "
-                 f"bfloat16 option vs reference: {sp['optimised_bfloat16_vs_reference']:.2f}x")
+                 f"(same threads: {sp['optimised_float32_vs_reference_same_threads']:.2f}x)"
+                 + (f"; bfloat16 option vs reference: {sp['optimised_bfloat16_vs_reference']:.2f}x"
+                    if "optimised_bfloat16_vs_reference" in sp else ""))
     for dt in ("float32", "bfloat16"):
         if f"throughput_{dt}" in res:
             t = res[f"throughput_{dt}"]

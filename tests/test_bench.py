@@ -77,7 +77,7 @@ def test_optimised_path_has_the_reference_loops_accuracy():
 def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert bench.main(["--tiny", "--iterations", "3", "--repeats", "1", "--in-process",
-                       "--output", str(out)]) == 0
+                       "--bf16", "yes", "--output", str(out)]) == 0
     res = json.loads(out.read_text())
     assert set(res["variants"]) == {"reference", "reference_1thread", "optimised_float32",
                                     "optimised_bfloat16"}
@@ -98,6 +98,22 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
         fb = res["fold_batching"][dt]
         assert fb["folds"] == 2 and fb["stacked_ms_per_model_iter"] > 0
     assert "stacked folds: 2 folds as one model" in text
+
+
+@pytest.mark.parametrize("path, flag, trained", [("none", "auto", False), ("amx", "auto", True),
+                                                 ("avx512_bf16", "auto", True), ("amx", "no", False),
+                                                 ("none", "yes", True)])
+def test_bench_trains_bf16_only_where_the_cpu_has_bf16_matmuls(tmp_path, capsys, monkeypatch, path, flag, trained):
+    monkeypatch.setattr(bench, "bf16_path", lambda: path)
+    out = tmp_path / "bench.json"
+    assert bench.main(["--tiny", "--iterations", "2", "--repeats", "1", "--in-process",
+                       "--bf16", flag, "--output", str(out)]) == 0
+    res = json.loads(out.read_text())
+    text = capsys.readouterr().out
+    assert ("optimised_bfloat16" in res["variants"]) is trained
+    assert ("bfloat16" in res["roofline"]) is trained and ("bfloat16" in res.get("fold_batching", {})) is trained
+    assert re.search(r"roofline: float32 [0-9.]+x, bfloat16 " + ("[0-9.]+x" if trained else "not measured"), text)
+    assert ("bfloat16: not trained" in text) is not trained
 
 
 def test_roofline_bytes_are_counted_from_the_shapes():
