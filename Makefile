@@ -10,7 +10,7 @@ DATA_ROOT ?=
 PYTEST_ARGS ?=
 BENCH_ARGS ?=
 
-.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence
+.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -49,6 +49,11 @@ PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
 # ORIGINAL=/path/to/mr-gan adds the authors' own models beside each table's (same folds).
 tables: $(STAMP)
 	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) $(OVERRIDES)
+
+# Write the store's finished grid points of PROFILE into docs/results/<profile>-simulated/ (commit
+# them: `make tables` restores them first on any checkout, so the tables build up over sessions).
+publish: $(STAMP)
+	$(PY) -m mrbench.published export --profile $(PROFILE) --source $(if $(filter mreo,$(DATA)),mreo,simulated)
 
 # The convergence study (hours; resumable): trains, then writes the table and figure (README).
 convergence: $(STAMP)

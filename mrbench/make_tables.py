@@ -82,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--with-original", action="store_true",
                     help="add the authors' own models (original_gan, ...) to each table, on the same folds; "
                          "needs $MRBENCH_ORIGINAL (make tables ORIGINAL=/path/to/mr-gan) and `make original-env`")
+    ap.add_argument("--no-published", action="store_true",
+                    help="do not restore the published results (docs/results/<profile>-<source>/) first")
     ap.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep, e.g. hydra/launcher=joblib")
     args = ap.parse_args(argv)
     if args.data == "mreo" and not args.data_root:
@@ -100,6 +102,15 @@ def main(argv: list[str] | None = None) -> int:
     except StoreError as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr)
         return 2
+    source = "mreo" if args.data == "mreo" else "simulated"
+    if not args.no_published:
+        from mrbench import published
+
+        restored = published.restore(store, published.folder_for(args.profile, source),
+                                     log=lambda s: print(f"== make tables: {s}", flush=True))
+        if restored.stale:
+            print(f"== make tables: {len(restored.stale)} published point(s) not reused, e.g. {restored.stale[0]}",
+                  flush=True)
     tables = [int(t) for t in args.tables.split(",") if t]
     extra = data_overrides(args.data, args.data_root) + list(args.overrides)
     t0 = time.perf_counter()
@@ -128,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_report:
         from mrbench.report import compile_report
 
-        paths = compile_report(profile=args.profile, source="mreo" if args.data == "mreo" else "simulated")
+        paths = compile_report(profile=args.profile, source=source)
         for p in paths.files():  # every file the report wrote, index.html included
             print(f"wrote {p}")
         print(f"report logged to MLflow run {paths.run_id}")

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from mrbench import fingerprints, provenance, run_artifacts, tracking
 from mrbench.code_keys import code_key
 from mrbench.config import ConfigError, validate
+from mrbench.cpu import cpu_summary
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
 from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
@@ -190,6 +191,7 @@ def _tags(cfg, model_name, key, windows, groups, y) -> dict[str, str]:
         "data.n_objects": str(len(np.unique(groups))), "data.n_touches": str(len(y)),
         "code.version": code_key(target), "git.commit": provenance.git_commit(),
         "device": provenance.device_description(cfg.device),
+        "machine.cpu": cpu_summary(),
         "noise.source": provenance.noise_source(cfg.device),
         **{f"versions.{k}": v for k, v in provenance.package_versions().items()},
     }

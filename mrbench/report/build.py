@@ -172,6 +172,14 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
     verdict = verdicts(cells, comparisons, runs, prof)
 
     used = runs[runs["run_id"].isin(set(cells["run_id"].dropna()))]
+    restored = used[used["restored_from"] != ""]
+    if len(restored):
+        days = sorted(set(restored["measured_at"].str[:10]) - {""})
+        cpus = sorted(set(used["cpu"]) - {""})
+        notes.append(f"{len(restored)} of the {len(used)} runs shown were restored from published results "
+                     f"({', '.join(sorted({r.split('/')[0] for r in restored['restored_from']}))}, measured "
+                     f"{days[0] if days else '?'}{' to ' + days[-1] if len(days) > 1 else ''}), the rest measured "
+                     f"in this store; CPUs: {', '.join(cpus) or 'not recorded'}")
     meta = Meta(source=src, profile=prof, commits=sorted(set(used["git_commit"]) - {""}), uri=store.uri,
                 experiment=experiment, generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                 notes=notes)

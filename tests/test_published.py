@@ -1,0 +1,153 @@
+"""Published results: export a store's finished grid points, restore them into a fresh store,
+and refuse files that are not plain, current results."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import pandas as pd
+import pytest
+from mlflow.entities import ViewType
+from mlflow.tracking import MlflowClient
+
+from mrbench import published, runner
+from mrbench.mlflow_store import MlflowStore
+from mrbench.report import compile_report
+
+
+@pytest.fixture
+def points(store, make_cfg):
+    """Two finished smoke grid points (an SVM; an MLP with epoch curves) in the test's store."""
+    cfgs = [make_cfg("model=svm", "table=2"), make_cfg("model=mlp", "table=2", "profile.model_params.mlp.epochs=2")]
+    results = [runner.run(c, model_name=m) for c, m in zip(cfgs, ("svm", "mlp"))]
+    return cfgs, results
+
+
+def _fresh_store(tmp_path, monkeypatch, empty_store_file, name="other"):
+    home = tmp_path / name
+    (home / "mlruns").mkdir(parents=True)
+    shutil.copy(empty_store_file, home / "mlruns" / "mlflow.db")
+    uri = f"sqlite:///{home}/mlruns/mlflow.db"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    monkeypatch.setenv("MRBENCH_HOME", str(home))
+    return uri
+
+
+def _export(folder):
+    assert published.export("smoke", "simulated", folder, log=lambda s: None) == 2
+    return sorted(folder.glob("*.json"))
+
+
+def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, store, tmp_path, monkeypatch,
+                                                                         empty_store_file):
+    cfgs, first = points
+    first_uri = store
+    folder = tmp_path / "published"
+    files = _export(folder)
+    assert {f.stem for f in files} == {r.key for r in first}
+    entry = json.loads(files[0].read_text())
+    assert set(entry["artifacts"]) == {"config.yaml", "folds.csv", "confusion.csv"}
+
+    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    s = published.restore(MlflowStore(), folder, log=lambda s: None)
+    assert (s.restored, s.present, s.stale, s.invalid) == (2, 0, [], [])
+    for cfg, before, model in zip(cfgs, first, ("svm", "mlp")):
+        again = runner.run(cfg, model_name=model)
+        assert again.skipped and again.accuracies == before.accuracies and again.run_id != before.run_id
+    c = MlflowClient(uri)
+    exp = c.get_experiment_by_name("mrbench")
+    parents = c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL)
+    assert len(parents) == 2 and all(p.info.status == "FINISHED" for p in parents)
+    for p in parents:
+        assert p.data.tags[published.RESTORED_TAG] == f"published/{p.data.tags['mrbench.key']}.json"
+        assert p.data.tags[published.MEASURED_TAG].startswith("20")
+        assert {a.path for a in c.list_artifacts(p.info.run_id)} == {"config.yaml", "folds.csv", "confusion.csv"}
+        kids = c.search_runs([exp.experiment_id], f"tags.`mlflow.parentRunId` = '{p.info.run_id}'")
+        assert len(kids) == 2 and all(k.info.status == "FINISHED" for k in kids)
+        if p.data.tags["model"] == "mlp":  # the epoch curves came along
+            curves = [m for m in kids[0].data.metrics if m.startswith("curve.")]
+            assert curves and len(c.get_metric_history(kids[0].info.run_id, curves[0])) == 2
+    # the report reads restored runs as it reads measured ones
+    report = compile_report(out=tmp_path / "r2", log_to_mlflow=False, make_figures=False)
+    assert any("2 of the 2 runs shown were restored from published results (published, measured 20" in n
+               for n in report.notes), report.notes
+    restored = pd.read_csv(report.results)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", first_uri)
+    measured = pd.read_csv(compile_report(out=tmp_path / "r1", log_to_mlflow=False, make_figures=False).results)
+    cols = ["model", "modality", "value", "n", "mean", "std"]
+    key = ["model", "modality", "value"]
+    pd.testing.assert_frame_equal(restored[cols].sort_values(key).reset_index(drop=True),
+                                  measured[cols].sort_values(key).reset_index(drop=True))
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    # a second restore finds everything there; exporting the restored store leaves the files alone
+    assert published.restore(MlflowStore(), folder, log=lambda s: None).present == 2
+    before = {f: f.read_text() for f in files}
+    published.export("smoke", "simulated", folder, log=lambda s: None)
+    assert {f: f.read_text() for f in files} == before
+
+
+def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeypatch, empty_store_file):
+    folder = tmp_path / "published"
+    path = _export(folder)[0]
+    entry = json.loads(path.read_text())
+    entry["artifacts"]["config.yaml"] = entry["artifacts"]["config.yaml"].replace("seed: 0", "seed: 7", 1)
+    assert "seed: 7" in entry["artifacts"]["config.yaml"]
+    path.write_text(json.dumps(entry))
+    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    s = published.restore(MlflowStore(), folder, log=lambda s: None)
+    assert s.restored == 1 and len(s.stale) == 1 and "another key" in s.stale[0]
+
+
+@pytest.mark.parametrize("tamper, words", [
+    (lambda e: "not json {", "not a readable JSON file"),
+    (lambda e: {**e, "artifacts": {**e["artifacts"], "../../evil.sh": "rm -rf /"}}, "artifacts must be texts"),
+    (lambda e: {**e, "tags": {**e["tags"], "x": 3}}, "tags must map strings to strings"),
+    (lambda e: {**e, "metrics": {"accuracy_mean": [[0, float("nan")]]}}, "finite number"),
+    (lambda e: {**e, "artifacts": {**e["artifacts"], "config.yaml": "!!python/object/apply:os.system ['touch PWNED']"}},
+     "config.yaml is not YAML"),
+    (lambda e: {**e, "artifacts": {**e["artifacts"], "config.yaml": "seed: ${oc.env:HOME}"}}, "interpolations"),
+    (lambda e: {**e, "key": "0" * 24}, "equal the file name"),
+    (lambda e: {**e, "format": 99}, "format 1"),
+])
+def test_a_tampered_file_is_refused_with_its_name_and_the_fix(points, tmp_path, monkeypatch, empty_store_file,
+                                                              tamper, words):
+    folder = tmp_path / "published"
+    path = _export(folder)[0]
+    bad = tamper(json.loads(path.read_text()))
+    path.write_text(bad if isinstance(bad, str) else json.dumps(bad))
+    monkeypatch.chdir(tmp_path)
+    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    s = published.restore(MlflowStore(), folder, log=lambda s: None)
+    assert s.restored == 1 and len(s.invalid) == 1
+    msg = s.invalid[0]
+    assert str(path) in msg and words in msg and "Delete the file" in msg
+    assert not (tmp_path / "PWNED").exists()
+    path.unlink()  # the fix the message gives: the point is then simply not restored
+    assert published.restore(MlflowStore(), folder, log=lambda s: None).invalid == []
+
+
+def test_the_command_line_exports_and_restores(points, tmp_path, monkeypatch, empty_store_file, capsys):
+    folder = tmp_path / "pub"
+    assert published.main(["export", "--profile", "smoke", "--folder", str(folder)]) == 0
+    assert "2 grid point(s) written" in capsys.readouterr().out
+    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    assert published.main(["restore", "--profile", "smoke", "--folder", str(folder)]) == 0
+    assert "2 restored" in capsys.readouterr().out
+
+
+def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp_path, monkeypatch,
+                                                                      empty_store_file, capsys):
+    from mrbench import make_tables
+
+    folder = tmp_path / "docs-results"
+    _export(folder / "smoke-simulated")
+    monkeypatch.setattr(published, "PUBLISHED_DIR", folder)
+    monkeypatch.setattr(published, "folder_for", lambda p, s: folder / f"{p}-{s}")
+    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report"]) == 0
+    assert "== make tables: published results" in capsys.readouterr().out
+    assert len(MlflowClient(uri).search_runs([MlflowClient(uri).get_experiment_by_name("mrbench").experiment_id],
+                                             "tags.`mrbench.run_kind` = 'grid_point'")) == 2
+    _fresh_store(tmp_path, monkeypatch, empty_store_file, name="third")
+    assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report", "--no-published"]) == 0
+    assert "published" not in capsys.readouterr().out
