@@ -143,3 +143,14 @@ def test_quick_is_within_tolerance_of_the_published_study():
     ok, text = check(csv)
     assert ok, text
     assert set(quick_epochs()) == {"gan", "mlp"}
+
+
+def test_the_figure_title_names_every_cpu_that_trained_units():
+    import pandas as pd
+
+    from mrbench.convergence.__main__ import _cpus
+
+    rows = [{"cell": "a", "model": "gan", "seed": s, "fold": 0, "epoch": e, "cpu": cpu}
+            for s, cpu in ((0, "Intel X [amx]"), (1, "AMD EPYC [none]"), (2, "AMD EPYC [none]")) for e in (1, 2)]
+    assert _cpus(pd.DataFrame(rows)) == "CPUs AMD EPYC [none] (2 units), Intel X [amx] (1 units)"
+    assert _cpus(pd.DataFrame(rows[:2])) == "CPU Intel X [amx]"

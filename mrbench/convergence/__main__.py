@@ -46,6 +46,14 @@ def _markdown(summary, budgets) -> str:
     return "\n".join(lines)
 
 
+def _cpus(df) -> str:
+    """Which CPUs trained the units (a study resumed on another machine has several)."""
+    per = df.drop_duplicates(["cell", "model", "seed", "fold"])["cpu"].value_counts()
+    if len(per) == 1:
+        return f"CPU {per.index[0]}"
+    return "CPUs " + ", ".join(f"{cpu} ({n} units)" for cpu, n in per.items())
+
+
 def cmd_run(a) -> int:
     from mrbench.convergence.study import run
 
@@ -68,7 +76,7 @@ def cmd_report(a) -> int:
     n, want = int(summary["complete"].sum()), len(_expected(by_name(None), ("gan", "mlp")))
     fig = draw(df, budgets, out / "convergence.png",
                f"convergence study on {df['data_source'].iloc[0]} data: {n} of the study's {want} (cell, model) "
-               f"pairs recorded; CPU {df['cpu'].iloc[0]}")
+               f"pairs recorded; {_cpus(df)}")
     table = _markdown(summary, budgets)
     (out / "summary.md").write_text(table + "\n")
     print(table)
