@@ -1,7 +1,10 @@
 """One epoch of the authors' own ``mr_gan`` timed in the bench's run (``--original CLONE``).
 
 Their function builds and compiles its Theano graph on every call, so one epoch is measured as
-a difference inside one process: ``mr_gan(epochs=1 + k)`` minus ``mr_gan(epochs=1)``, over k.
+a difference inside one process: ``mr_gan(epochs=1 + k)`` minus ``mr_gan(epochs=1)``, over k,
+both after a first ``mr_gan(epochs=1)`` that is not counted: on a machine whose Theano cache is
+cold, that first call compiles Theano's C modules (127.6 s of one epoch on an AMD EPYC, against
+41.4 s for the three-epoch call after it), which would make the difference negative.
 Data: standard-normal rows of force+temperature's width (1,200), 6,000 training and 1,200 test
 rows of 6 materials (the cost depends on the shapes only); their code runs unmodified from the
 user's clone through ``mrbench.original`` with all cores, as the authors ran it.
@@ -39,9 +42,9 @@ def time_original_epoch(original: str, python: str | None = None, extra_epochs: 
     X_train, y_train, X_test, y_test = synthetic_fold(n_features)
     k = int(extra_epochs)
     out = call_original(clone, py, "mr_gan", "mr_gan", X_train, y_train, X_test, y_test,
-                        {"percentlabeled": 10, "_epochs_each": [1, 1 + k]}, seed=0,
+                        {"percentlabeled": 10, "_epochs_each": [1, 1, 1 + k]}, seed=0,
                         timeout=timeout, threads=threads)
-    short, long_ = out["runs"]
+    _warm_up, short, long_ = out["runs"]
     s_epoch = (long_["seconds"] - short["seconds"]) / k
     iters = len(X_train) // 50
     return {"s_per_epoch": s_epoch, "ms_per_iteration": 1e3 * s_epoch / iters,

@@ -139,14 +139,17 @@ def test_a_worker_process_reports_its_seconds():
 
 
 def _standin_clone(tmp_path, seconds_per_epoch):
-    """A stand-in mr_gan whose epochs take a known time (plus a fixed 'graph build')."""
+    """A stand-in mr_gan whose epochs take a known time, plus a fixed 'graph build' on every
+    call and, on the first, a long 'compile into a cold Theano cache'."""
     clone = tmp_path / "mr-gan"
     clone.mkdir()
     (clone / "mr_gan.py").write_text(
         "import time\n"
+        "CALLS = []\n"
         "def mr_gan(X, y, percentlabeled=50, percentunlabeled=None, epochs=100, "
         "trainTestSets=None, verbose=False):\n"
-        f"    time.sleep(0.2 + {seconds_per_epoch} * epochs)\n"
+        f"    time.sleep(0.2 + (1.5 if not CALLS else 0) + {seconds_per_epoch} * epochs)\n"
+        "    CALLS.append(epochs)\n"
         "    return 0.5\n")
     return clone
 
@@ -155,9 +158,9 @@ def test_the_original_is_timed_per_epoch_in_the_same_run_and_compared_per_model(
     clone = _standin_clone(tmp_path, 0.3)
     timed = original_timing.time_original_epoch(str(clone), sys.executable, extra_epochs=2,
                                                 n_features=20)
-    assert timed["s_per_epoch"] == pytest.approx(0.3, abs=0.1)  # the build cancels out
+    assert timed["s_per_epoch"] == pytest.approx(0.3, abs=0.1)  # the build cancels out, the cold cache is not counted
     assert timed["ms_per_iteration"] == pytest.approx(1e3 * timed["s_per_epoch"] / 120)
-    assert [c["epochs"] for c in timed["calls"]] == [1, 3]
+    assert [c["epochs"] for c in timed["calls"]] == [1, 1, 3]
     timed["ms_per_iteration"] = 72.0
     cmp = original_timing.compare_with_original(
         {"float32_1_process": 0.036, "bfloat16_2_processes": 0.012}, timed)
