@@ -230,7 +230,8 @@ def read_entry(path: Path) -> Entry:
     for i, f in enumerate(folds):
         if not isinstance(f, dict) or not isinstance(f.get("run_name"), str):
             raise _fail(path, f"folds[{i}] must have a run_name")
-        checked.append({"run_name": f["run_name"], "tags": _strings(path, f.get("tags"), f"folds[{i}].tags"),
+        checked.append({"run_name": f["run_name"],
+                        "tags": _kept_tags(_strings(path, f.get("tags"), f"folds[{i}].tags")),
                         "metrics": _metrics(path, f.get("metrics"), f"folds[{i}].metrics")})
     ident = obj.get("data_identity")
     if ident is not None and not isinstance(ident, str):
@@ -242,7 +243,8 @@ def read_entry(path: Path) -> Entry:
         cfg = _config(arts["config.yaml"])
     except ValueError as exc:
         raise _fail(path, str(exc)) from None
-    return Entry(path, key, name, tags, params, metrics, arts, checked, ident, start, cfg)
+    # MLflow's own tags (a parent run id, a user) and the live-process tags are never taken from a file
+    return Entry(path, key, name, _kept_tags(tags), params, metrics, arts, checked, ident, start, cfg)
 
 
 def stale_reason(entry: Entry) -> str | None:

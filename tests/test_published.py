@@ -86,6 +86,20 @@ def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, st
     assert {f: f.read_text() for f in files} == before
 
 
+def test_mlflow_and_process_tags_are_never_taken_from_a_file(points, tmp_path, monkeypatch, empty_store_file):
+    folder = tmp_path / "published"
+    path = _export(folder)[0]
+    entry = json.loads(path.read_text())
+    entry["tags"].update({"mlflow.parentRunId": "0" * 32, "mrbench.pid": "1", "mlflow.user": "mallory"})
+    path.write_text(json.dumps(entry))
+    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    assert published.restore(MlflowStore(), folder, log=lambda s: None).restored == 2
+    c = MlflowClient(uri)
+    run = c.search_runs([c.get_experiment_by_name("mrbench").experiment_id], f"tags.`mrbench.key` = '{path.stem}'")[0]
+    assert "mlflow.parentRunId" not in run.data.tags and run.data.tags.get("mlflow.user") != "mallory"
+    assert run.data.tags["mrbench.pid"] != "1"
+
+
 def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeypatch, empty_store_file):
     folder = tmp_path / "published"
     path = _export(folder)[0]
@@ -108,6 +122,7 @@ def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeyp
     (lambda e: {**e, "artifacts": {**e["artifacts"], "config.yaml": "seed: ${oc.env:HOME}"}}, "interpolations"),
     (lambda e: {**e, "key": "0" * 24}, "equal the file name"),
     (lambda e: {**e, "format": 99}, "format 1"),
+    (lambda e: {**e, "start_time": "yesterday"}, "start_time must be an integer"),
 ])
 def test_a_tampered_file_is_refused_with_its_name_and_the_fix(points, tmp_path, monkeypatch, empty_store_file,
                                                               tamper, words):
