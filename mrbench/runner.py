@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from mrbench import fingerprints, provenance, run_artifacts, tracking
 from mrbench.code_keys import code_key
 from mrbench.config import ConfigError, validate
-from mrbench.cpu import cpu_summary
+from mrbench.cpu import bf16_path, cpu_summary
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
 from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
@@ -277,10 +277,25 @@ def _set_threads(cfg: DictConfig, progress_stream) -> None:
     _say(progress_stream, f"threads: {choice.threads} ({choice.why}; set threads=N to choose)")
 
 
+def _warn_emulated_bf16(cfg: DictConfig, progress_stream) -> None:
+    """bf16 on a CPU without bf16 matmul instructions is emulated, ~10x slower than float32:
+    say so before hours are spent on it (the run still does what it was told)."""
+    from mrbench.nets import resolve_device
+
+    if OmegaConf.select(cfg, "model.precision") != "bfloat16" or bf16_path() != "none":
+        return
+    if resolve_device(str(cfg.device)).type != "cpu":
+        return
+    _say(progress_stream, f"warning: precision=bfloat16 on {cpu_summary()}, which has no bf16 matmul instructions: "
+                          "torch emulates them, about 10x slower than float32 here (make bench measures it); "
+                          "use model.precision=float32")
+
+
 def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, store=None) -> RunResult:
     """Run (or reuse) one grid point and record it; raises on failure after recording it FAILED."""
     validate(cfg)
     _set_threads(cfg, progress_stream)
+    _warn_emulated_bf16(cfg, progress_stream)
     model_name = model_name or str(cfg.model._target_).rsplit(".", 1)[-1].lower()
     cfg = prepare(cfg, model_name)
     t0 = time.perf_counter()

@@ -289,3 +289,19 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     out = io.StringIO()
     runner.run(make_cfg("model=svm", "labeled_pct=4"), model_name="svm", progress_stream=out)
     assert "estimated" in out.getvalue() and "from 1 finished run(s) in the store" in out.getvalue()
+
+
+@pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),
+                                                     ("none", "float32", False)])
+def test_bf16_on_a_cpu_without_bf16_matmuls_is_flagged_before_training(store, make_cfg, monkeypatch,
+                                                                        path, precision, warned):
+    import io
+
+    monkeypatch.setattr(runner, "bf16_path", lambda: path)
+    out = io.StringIO()
+    runner.run(make_cfg("model=mlp", f"model.precision={precision}", "profile.model_params.mlp.epochs=1",
+                        "device=cpu"), model_name="mlp", progress_stream=out)
+    text = out.getvalue()
+    assert ("no bf16 matmul instructions" in text) is warned
+    if warned:
+        assert "use model.precision=float32" in text
