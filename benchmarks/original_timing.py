@@ -16,11 +16,12 @@ import numpy as np
 # Shown when the bench runs without --original: a figure measured elsewhere, labelled so; never
 # turned into a ratio against this run's numbers.
 ELSEWHERE = {
-    "s_per_epoch": (9.65, 21.3),
+    "s_per_epoch": (8.73, 21.3),
     "source": "measured elsewhere, not in this run: the authors' mr_gan, Keras 2.0.9 + "
-              "Theano 0.9.0, 2 OpenBLAS threads, 1,200 features, this project's shared 2-core "
-              "Intel Xeon VM (AMX), make bench 2026-12-15 20:20 UTC (load 2-5) and 19:49 UTC "
-              "(load 5-9)",
+              "Theano 0.9.0, 2 OpenBLAS threads, 1,200 features: 8.73 s on a 2-core AMD EPYC "
+              "(Zen 2, AVX2), make bench 2026-12-18 10:31 UTC (load 1.3); 9.65 and 21.3 s on "
+              "this project's shared 2-core Intel Xeon VM (AMX), 2026-12-15 20:20 UTC (load 2-5) "
+              "and 19:49 UTC (load 5-9)",
 }
 
 
