@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -14,6 +15,8 @@ from mrbench import published, runner
 from mrbench.mlflow_store import MlflowStore
 from mrbench.report import compile_report
 
+ROOT = Path(__file__).resolve().parent.parent
+
 
 @pytest.fixture
 def points(store, make_cfg):
@@ -21,6 +24,26 @@ def points(store, make_cfg):
     cfgs = [make_cfg("model=svm", "table=2"), make_cfg("model=mlp", "table=2", "profile.model_params.mlp.epochs=2")]
     results = [runner.run(c, model_name=m) for c, m in zip(cfgs, ("svm", "mlp"))]
     return cfgs, results
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, empty_store_file):
+    """One exported smoke grid point (an SVM), made once for the tests that only read the file."""
+    from hydra import compose, initialize_config_dir
+
+    from mrbench.config import register
+
+    tmp = tmp_path_factory.mktemp("exported")
+    with pytest.MonkeyPatch.context() as mp:
+        _fresh_store(tmp, mp, empty_store_file, name="source")
+        mp.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+        register()
+        with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+            cfg = compose("config", overrides=["profile=smoke", f"cache_dir={tmp}/cache", "model=svm", "table=2"])
+        runner.run(cfg, model_name="svm")
+        published.export("smoke", "simulated", tmp / "published", log=lambda s: None)
+    (path,) = (tmp / "published").glob("*.json")
+    return path
 
 
 def _fresh_store(tmp_path, monkeypatch, empty_store_file, name="other"):
@@ -124,20 +147,26 @@ def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeyp
     (lambda e: {**e, "format": 99}, "format 1"),
     (lambda e: {**e, "start_time": "yesterday"}, "start_time must be an integer"),
 ])
-def test_a_tampered_file_is_refused_with_its_name_and_the_fix(points, tmp_path, monkeypatch, empty_store_file,
-                                                              tamper, words):
+def test_a_tampered_file_is_refused_with_its_name_and_the_fix(exported, tmp_path, tamper, words):
+    path = tmp_path / exported.name
+    bad = tamper(json.loads(exported.read_text()))
+    path.write_text(bad if isinstance(bad, str) else json.dumps(bad))
+    with pytest.raises(published.PublishedError) as err:
+        published.read_entry(path)
+    msg = str(err.value)
+    assert str(path) in msg and words in msg and "Delete the file" in msg
+    assert not (tmp_path / "PWNED").exists() and not (ROOT / "PWNED").exists()
+
+
+def test_restore_skips_an_unreadable_file_restores_the_rest_and_the_fix_works(points, tmp_path, monkeypatch,
+                                                                              empty_store_file):
     folder = tmp_path / "published"
     path = _export(folder)[0]
-    bad = tamper(json.loads(path.read_text()))
-    path.write_text(bad if isinstance(bad, str) else json.dumps(bad))
-    monkeypatch.chdir(tmp_path)
+    path.write_text("not json {")
     _fresh_store(tmp_path, monkeypatch, empty_store_file)
     s = published.restore(MlflowStore(), folder, log=lambda s: None)
-    assert s.restored == 1 and len(s.invalid) == 1
-    msg = s.invalid[0]
-    assert str(path) in msg and words in msg and "Delete the file" in msg
-    assert not (tmp_path / "PWNED").exists()
-    path.unlink()  # the fix the message gives: the point is then simply not restored
+    assert s.restored == 1 and len(s.invalid) == 1 and str(path) in s.invalid[0]
+    path.unlink()  # the fix the message gives: the point is then simply rerun by its sweep
     assert published.restore(MlflowStore(), folder, log=lambda s: None).invalid == []
 
 
