@@ -8,6 +8,9 @@ PROFILE ?= quick
 DATA ?= sim
 DATA_ROOT ?=
 PYTEST_ARGS ?=
+# Test files spread over two processes (pytest-xdist; one file stays in one process, so its
+# module fixtures are built once): most tests wait on subprocesses, servers and SQLite.
+TEST_WORKERS ?= 2
 BENCH_ARGS ?=
 
 .PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish
@@ -26,14 +29,15 @@ install: $(STAMP)
 browser:
 	@command -v chromium >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null)
 
-# Checks kept out of `make test` for time (the server claim race, the end-to-end SIGKILL resume).
+# Checks kept out of `make test` for time (the server claim race, the end-to-end SIGKILL resume,
+# tables 1 and 3 swept whole through the CLI, the submitit launcher).
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
 # pdflatex for the tables.tex compile test (Debian's TeX Live, base + recommended: booktabs).
 test: $(STAMP) browser
 	@command -v pdflatex >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends texlive-latex-base texlive-latex-recommended >/dev/null)
-	$(PY) -m pytest -q $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

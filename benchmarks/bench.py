@@ -184,8 +184,9 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
             for dt in dtypes:
                 if pair_samples[dt]:
                     pm = min(pair_samples[dt])
-                    p[f"optimised_{dt}_two_processes"] = project(prof, pm, mlp * pm / opt,
-                                                                 svm_coef / 2)
+                    # per model while both run (pm is per model-iteration of the pair)
+                    p[f"optimised_{dt}_two_processes"] = project(prof, 2 * pm, mlp * 2 * pm / opt,
+                                                                 svm_coef, workers=2)
             res["projections"][prof] = p
     return res
 

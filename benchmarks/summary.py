@@ -74,7 +74,7 @@ def report(res: dict) -> str:
                      f"{pk['float32']['step_matmul_gflops']:.0f} GFLOP/s, bfloat16 "
                      f"{pk['bfloat16']['step_matmul_gflops']:.0f} GFLOP/s")
     for prof, p in res.get("projections", {}).items():
-        parts = [f"{name.replace('_', ' ')} {_fmt_h(q['total_seconds'])}" for name, q in p.items()]
+        parts = [f"{name.replace('_', ' ')} {_fmt_h(q.get('wall_seconds', q['total_seconds']))}" for name, q in p.items()]
         c = next(iter(p.values()))["trainings"]
         lines.append(f"projection {prof} ({c['gan']} GAN, {c['mlp']} MLP, {c['svm']} SVM "
                      f"trainings): " + "; ".join(parts))

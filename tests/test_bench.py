@@ -42,9 +42,9 @@ def test_flops_are_counted_from_the_layer_shapes():
 
 
 def test_projection_counts_the_papers_grid_from_the_configs():
-    counts = {}
+    counts, jobs_of = {}, {}
     for profile in ("paper", "quick"):
-        jobs = projection.grid_trainings(profile)
+        jobs = jobs_of[profile] = projection.grid_trainings(profile)
         counts[profile] = {m: sum(j["folds"] for j in jobs if j["model"] == m)
                            for m in ("gan", "mlp", "svm")}
         epochs = {m: {j["epochs"] for j in jobs if j["model"] == m} for m in ("gan", "mlp")}
@@ -53,8 +53,23 @@ def test_projection_counts_the_papers_grid_from_the_configs():
     assert counts["paper"] == {"gan": 1266, "mlp": 804, "svm": 804}
     # quick: 3 of 6 folds (tables 1, 2, 5, 6) and 6 of 72 (tables 3, 4)
     assert counts["quick"] == {"gan": (49 + 28 + 14) * 3 + 10 * 6, "mlp": 14 * 3 + 10 * 6, "svm": 14 * 3 + 10 * 6}
-    widths = {j["n_features"] for j in projection.grid_trainings("paper")}
+    widths = {j["n_features"] for j in jobs_of["paper"]}
     assert {400, 800, 1200, 2432, 3632, 128 * 94} <= widths  # 1 s of microphone: 12,032
+
+
+def test_projection_packs_grid_points_as_make_tables_launches_them():
+    """In grid order, each point to the first free worker, tables one after the other: a table
+    ending on a long point is not projected as if its work split evenly."""
+    assert projection.makespan([10, 1, 1, 1], 2) == 10
+    assert projection.makespan([1, 1, 1, 10], 2) == 11  # the long point starts last
+    assert projection.makespan([3, 3, 3, 3], 2) == 6
+    assert projection.makespan([3, 3, 3, 3], 1) == 12
+    # SVM points with svm_coef 1, one labeled row, no test rows: a point's seconds = its width
+    jobs = [dict(table=t, model="svm", folds=1, n_features=w, n_labeled=1, n_test=0)
+            for t, widths in ((1, (10, 1, 1, 1)), (2, (4, 4))) for w in widths]
+    p = projection.project("quick", 0.0, 0.0, 1.0, workers=2, jobs=jobs)
+    assert p["wall_seconds_by_table"] == {1: 10, 2: 4} and p["wall_seconds"] == 14
+    assert p["total_seconds"] == pytest.approx((13 + 8) / 2) and p["trainings"]["svm"] == 6
 
 
 def test_optimised_path_has_the_reference_loops_accuracy():

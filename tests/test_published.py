@@ -3,6 +3,7 @@ and refuse files that are not plain, current results."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -156,6 +157,22 @@ def test_a_tampered_file_is_refused_with_its_name_and_the_fix(exported, tmp_path
     msg = str(err.value)
     assert str(path) in msg and words in msg and "Delete the file" in msg
     assert not (tmp_path / "PWNED").exists() and not (ROOT / "PWNED").exists()
+
+
+def test_the_projection_is_checked_against_published_measured_points(exported):
+    """`python -m benchmarks.projection --check FOLDER`: each published point's measured wall time
+    over its projection, per model; a table only partly published gets no span."""
+    import sys
+
+    sys.path.insert(0, str(ROOT))  # benchmarks/ is not installed
+    from benchmarks import projection
+
+    (m,) = projection.measured_points(exported.parent)
+    assert m["model"] == "svm" and m["table"] == 2 and m["seconds"] > 0 and m["end"] > m["start"]
+    lines = projection.check("smoke", exported.parent, {"gan": 1.0, "mlp": 1.0, "svm": 1e-9}, workers=2)
+    assert lines[0].startswith("1 published points of smoke")
+    assert re.match(r"  svm: measured / projected per point, median \d+\.\d\d \(range .*, 1 points\)", lines[1])
+    assert re.match(r"  table 2: 1 of \d+ points published, no span", lines[2])
 
 
 def test_restore_skips_an_unreadable_file_restores_the_rest_and_the_fix_works(points, tmp_path, monkeypatch,

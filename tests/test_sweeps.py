@@ -53,6 +53,19 @@ def _cells(runs):
     return Counter((r.data.params["modality.name"], r.data.params["labeled_pct"]) for r in runs)
 
 
+def test_the_grid_make_tables_launches_is_exactly_tables_1_and_3():
+    """In process, through Hydra's own sweep parser (`mrbench.grid`): the cells below are what
+    the CLI sweeps record (the slow test and the joblib one check the store end to end)."""
+    from mrbench import grid
+
+    t1, t3 = grid.table_points(1, "smoke"), grid.table_points(3, "smoke")
+    assert Counter((p.cfg.modality.name, f"{p.cfg.labeled_pct:g}") for p in t1) == Counter({c: 1 for c in TABLE1})
+    assert {(p.model_name, p.cfg.protocol.name) for p in t1} == {("gan", "kfold6")}
+    assert Counter((p.cfg.modality.name, f"{p.cfg.labeled_pct:g}") for p in t3) == Counter({c: 1 for c in TABLE3})
+    assert {p.cfg.protocol.name for p in t3} == {"loo"} and len({p.key for p in t1 + t3}) == 59
+
+
+@pytest.mark.slow  # ~100 s: 59 grid points through the CLI; the grid itself is checked above, by default
 def test_table1_and_table3_sweeps_fill_exactly_their_grids(tmp_path, env):
     out = subprocess.run(_cmd(tmp_path, "+experiment=table1"), cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=600)
@@ -168,6 +181,7 @@ def test_joblib_launcher_with_two_workers_records_each_point_once(tmp_path, env)
     assert len(_parents(env)) == 10
 
 
+@pytest.mark.slow  # ~40 s of submitit's polling for two SVM points; the joblib launcher runs by default
 def test_submitit_local_launcher_records_each_point(tmp_path, env):
     out = subprocess.run(_cmd(tmp_path, "model=svm", "labeled_pct=4,100", "hydra/launcher=submitit_local",
                               "hydra.launcher.timeout_min=10"),
