@@ -177,6 +177,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
             t = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})
             svm_coef = t["seconds"] / (d * n * (n + n_test))
         res["mlp_ms_per_iteration_1200"] = 1e3 * mlp
+        res["svm_seconds_coefficient"] = svm_coef  # s / (width x labeled x (labeled + test)); 0: not timed
         res["projections"] = {}
         for prof in ("quick", "paper"):
             p = {"reference_serial": project(prof, ref1, mlp, svm_coef),

@@ -9,6 +9,7 @@ published store (``--check``) tells how far each projected point was from its me
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 
@@ -23,6 +24,12 @@ def _n_features(modality: str, ft: float = 4.0, mic: float = 0.2) -> int:
 
 
 def grid_trainings(profile: str) -> list[dict]:
+    """Copies of `_grid_trainings` (composing the grid takes seconds; conf/ is fixed in a process)."""
+    return [dict(j) for j in _grid_trainings(profile)]
+
+
+@functools.lru_cache(maxsize=None)
+def _grid_trainings(profile: str) -> tuple[dict, ...]:
     """Every model training of the six tables under a profile: model, protocol, width, sizes.
 
     The grid points come from `mrbench.grid` (the same enumeration `make tables` launches),
@@ -44,7 +51,7 @@ def grid_trainings(profile: str) -> list[dict]:
                              n_features=_n_features(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds)),
                              n_train=n_train, n_test=n_test, n_labeled=min(n_train, 6 * int(10 * pct)),
                              epochs=int(cfg.model.get("epochs", 100) or 100)))
-    return jobs
+    return tuple(jobs)
 
 
 def makespan(durations, workers: int) -> float:
@@ -152,7 +159,8 @@ def check(profile: str, folder, rates: dict, workers: int) -> list[str]:
 def main(argv=None) -> int:
     """`python -m benchmarks.projection`: the profiles' projected hours from a saved bench record
     (reports/bench.json: per-model times of two single-thread processes, float32), with the grid
-    and budgets as `conf/` has them now; the SVM's coefficient is timed again (a few seconds)."""
+    and budgets as `conf/` has them now; the SVM's coefficient from the record, else timed now
+    (a few seconds)."""
     import argparse
     import json
     from pathlib import Path
@@ -168,9 +176,11 @@ def main(argv=None) -> int:
         raise SystemExit(f"benchmarks.projection: no bench record at {a.bench}; run `make bench` first "
                          "(it writes reports/bench.json) or pass --bench PATH")
     r = json.loads(Path(a.bench).read_text())
-    n, n_test, d = 1000, 1200, 1200
-    svm_coef = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})["seconds"] / (
-        d * n * (n + n_test))
+    svm_coef = r.get("svm_seconds_coefficient") or 0.0
+    if not svm_coef:  # a record from before the bench kept it, or one run with --no-svm: time it now
+        n, n_test, d = 1000, 1200, 1200
+        svm_coef = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})["seconds"] / (
+            d * n * (n + n_test))
     one = r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3
     # per model while both processes run: the pair's throughput figure is per model-iteration
     per_process = 2 * r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3

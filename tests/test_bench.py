@@ -72,6 +72,24 @@ def test_projection_packs_grid_points_as_make_tables_launches_them():
     assert p["total_seconds"] == pytest.approx((13 + 8) / 2) and p["trainings"]["svm"] == 6
 
 
+def test_projection_command_reads_the_bench_record(tmp_path, capsys, monkeypatch):
+    """Rates and the SVM coefficient from reports/bench.json (no SVM timed again), both profiles
+    packed as launched; no record: the error names `make bench`."""
+    record = {"machine": {"cpu": "test CPU", "date": "2026-12-18"}, "variants": {"optimised_float32": {"ms_per_iteration": 40.0}},
+              "throughput_float32": {"two_processes_one_thread_ms_per_model_iter": 21.0},
+              "mlp_ms_per_iteration_1200": 8.0, "svm_seconds_coefficient": 1e-11}
+    (tmp_path / "bench.json").write_text(json.dumps(record))
+    monkeypatch.setattr(workers, "run_one", lambda *a, **k: pytest.fail("the SVM was timed again"))
+    assert projection.main(["--bench", str(tmp_path / "bench.json")]) == 0
+    out = capsys.readouterr().out
+    assert "test CPU" in out
+    for profile in ("quick", "paper"):
+        assert re.search(rf"^{profile}: [0-9.]+ h packed as launched \(table 1 [0-9.]+ h, .*\); [0-9.]+ h spread evenly",
+                         out, re.M)
+    with pytest.raises(SystemExit, match="make bench"):
+        projection.main(["--bench", str(tmp_path / "missing.json")])
+
+
 def test_optimised_path_has_the_reference_loops_accuracy():
     """Same data and seeds: GANClassifier (float32 and the bfloat16 option) vs the literal loop."""
     acc = {"reference": [], "float32": [], "bfloat16": []}
