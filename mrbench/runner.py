@@ -129,13 +129,20 @@ def prepare(cfg: DictConfig, model_name: str) -> DictConfig:
 
 
 def run_key(cfg: DictConfig, model_name: str, fingerprint: str | None) -> str | None:
-    """The grid point's store key; None when the data's fingerprint is not known yet."""
+    """The grid point's store key; None when the data's fingerprint is not known yet.
+
+    `cfg` is prepared (`prepare`): its profile's budget for this model is already in `model`,
+    so the profile's `model_params` are left out; another model's budget changing (the
+    convergence study raising the MLP's epochs) must not rerun this model's points.
+    """
     fingerprint = fingerprint or fingerprints.remembered(cfg)
     if fingerprint is None:
         return None
     resolved = OmegaConf.to_container(cfg, resolve=True)
     for k in _NOT_IN_KEY:
         resolved.pop(k, None)
+    if isinstance(resolved.get("profile"), dict):
+        resolved["profile"].pop("model_params", None)
     target = str(OmegaConf.select(cfg, "model._target_"))
     payload = {"config": resolved, "model_name": model_name, "data": fingerprint, "code": code_key(target),
                "noise": provenance.noise_generator(cfg.device)}

@@ -277,6 +277,18 @@ def test_the_noise_generator_is_part_of_a_grid_points_key(make_cfg, monkeypatch)
     assert provenance.noise_generator("cuda:0") == "torch.randn"  # the kernel is CPU-only
 
 
+def test_one_models_budget_is_in_its_own_key_only(make_cfg):
+    """Raising the MLP's epochs in the profile (as the convergence study may) reruns the MLP's
+    points and no other model's; the GAN's own budget is in its key."""
+    def key(model, *extra):
+        return runner.run_key(runner.prepare(make_cfg(f"model={model}", *extra), model), model, "fingerprint")
+
+    raise_mlp = "profile.model_params.mlp.epochs=7"
+    assert key("mlp", raise_mlp) != key("mlp")
+    assert key("svm", raise_mlp) == key("svm") and key("gan", raise_mlp) == key("gan")
+    assert key("gan", "profile.model_params.gan.epochs=3") != key("gan")
+
+
 def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     import io
 
