@@ -62,6 +62,18 @@ def _frame(curves: dict[str, list[float]], model="gan") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def test_budget_holds_for_every_cell_at_that_same_epoch():
+    """One cell's first good epoch can be another's noisy dip: at the budget every cell is close
+    (the study had given the MLP 96 epochs, where leave-one-object-out sat 5 points low)."""
+    settles_late = [70, 75, 78, 80, 82, 83, 84, 84, 84, 84]   # its running mean stays close from epoch 8
+    dips = [84, 84, 84, 84, 84, 84, 84, 78, 84, 84]           # fine from epoch 1, but 6 points low at 8
+    df = _frame({"late": settles_late, "dips": dips})
+    b = analysis.budget(df, "gan", tolerance=1.5)
+    assert b == 9  # not 8, the first epoch of the later cell alone
+    gaps = analysis.gap_at(df, "gan", b)
+    assert (gaps["gap"].abs() <= 1.5).all()
+
+
 def test_budget_is_the_first_epoch_every_cell_stays_close():
     slow = [70, 75, 80, 82, 83.5, 84, 84, 84.2, 84, 84]
     lucky = [84, 60, 70, 80, 83, 84, 84, 84, 84, 84]  # passes at epoch 1 by chance, then fails

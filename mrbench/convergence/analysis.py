@@ -88,9 +88,11 @@ def budget(df: pd.DataFrame, model: str, tolerance: float = BUDGET_POINTS) -> in
     now = (wide.sub(refs, axis=1).abs() <= tolerance).to_numpy()
     smooth = wide.apply(lambda col: pd.Series(running(col.to_numpy()), index=col.index))
     stays = (smooth.sub(refs, axis=1).abs() <= tolerance).to_numpy()
-    last = len(wide) - 1  # a cell that never settles needs the whole budget
-    first = [_first(now[:, j] & _suffix_all(stays[:, j])) for j in range(wide.shape[1])]
-    return int(wide.index[max(last if f is None else f for f in first)])
+    last = len(wide) - 1  # cells that never settle together need the whole budget
+    # every cell at the same epoch: one cell's first good epoch can be another's noisy dip
+    settled = now & np.column_stack([_suffix_all(stays[:, j]) for j in range(wide.shape[1])])
+    first = _first(settled.all(axis=1))
+    return int(wide.index[last if first is None else first])
 
 
 def gap_at(df: pd.DataFrame, model: str, epochs: int) -> pd.DataFrame:
