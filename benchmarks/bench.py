@@ -33,7 +33,7 @@ from benchmarks import workers
 from benchmarks.flops import PAPER, TINY, flops_per_iteration, step_matmuls
 from benchmarks.machine import machine_info
 from benchmarks.original_timing import compare_with_original, time_original_epoch
-from benchmarks.projection import project
+from benchmarks.projection import project, two_process_rates
 from benchmarks.roofline import parameter_counts, roofline
 from mrbench.cpu import bf16_path
 from benchmarks.summary import report
@@ -173,9 +173,7 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
         mlp = workers.run_one(mlp_spec, je)["seconds"] / max(iterations, 20)
         svm_coef = 0.0
         if svm and not cuda:
-            n, n_test, d = 1000, 1200, 1200
-            t = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})
-            svm_coef = t["seconds"] / (d * n * (n + n_test))
+            svm_coef = workers.svm_coefficient()
         res["mlp_ms_per_iteration_1200"] = 1e3 * mlp
         res["svm_seconds_coefficient"] = svm_coef  # s / (width x labeled x (labeled + test)); 0: not timed
         res["projections"] = {}
@@ -185,9 +183,8 @@ def bench(iterations=30, repeats=3, tiny=False, device="cpu", throughput=True, s
             for dt in dtypes:
                 if pair_samples[dt]:
                     pm = min(pair_samples[dt])
-                    # per model while both run (pm is per model-iteration of the pair)
-                    p[f"optimised_{dt}_two_processes"] = project(prof, 2 * pm, mlp * 2 * pm / opt,
-                                                                 svm_coef, workers=2)
+                    rt = two_process_rates(opt, pm, mlp, svm_coef)
+                    p[f"optimised_{dt}_two_processes"] = project(prof, rt["gan"], rt["mlp"], rt["svm"], workers=2)
             res["projections"][prof] = p
     return res
 

@@ -54,6 +54,13 @@ def _grid_trainings(profile: str) -> tuple[dict, ...]:
     return tuple(jobs)
 
 
+def two_process_rates(one_s: float, pair_s: float, mlp_s: float, svm_coef: float) -> dict:
+    """One process's rates while two run, from the bench: `pair_s` is seconds per model-iteration
+    of the pair (two models' iterations per 2 x pair_s), the MLP slowed as the GAN is."""
+    per_process = 2 * pair_s
+    return {"gan": per_process, "mlp": mlp_s * per_process / one_s, "svm": svm_coef}
+
+
 def makespan(durations, workers: int) -> float:
     """Wall time of jobs handed out in order, each to the first free worker (joblib's dispatch)."""
     free = [0.0] * max(1, int(workers))
@@ -178,13 +185,10 @@ def main(argv=None) -> int:
     r = json.loads(Path(a.bench).read_text())
     svm_coef = r.get("svm_seconds_coefficient") or 0.0
     if not svm_coef:  # a record from before the bench kept it, or one run with --no-svm: time it now
-        n, n_test, d = 1000, 1200, 1200
-        svm_coef = workers.run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})["seconds"] / (
-            d * n * (n + n_test))
-    one = r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3
-    # per model while both processes run: the pair's throughput figure is per model-iteration
-    per_process = 2 * r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3
-    rates = {"gan": per_process, "mlp": r["mlp_ms_per_iteration_1200"] / 1e3 * per_process / one, "svm": svm_coef}
+        svm_coef = workers.svm_coefficient()
+    rates = two_process_rates(r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3,
+                              r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3,
+                              r["mlp_ms_per_iteration_1200"] / 1e3, svm_coef)
     print(f"bench record {a.bench}: {r['machine']['cpu']}, {r['machine']['date']}; two single-thread processes")
     for profile in ("quick", "paper"):
         p = project(profile, rates["gan"], rates["mlp"], rates["svm"], workers=2)
