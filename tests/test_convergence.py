@@ -166,3 +166,19 @@ def test_the_figure_title_names_every_cpu_that_trained_units():
             for s, cpu in ((0, "Intel X [amx]"), (1, "AMD EPYC [none]"), (2, "AMD EPYC [none]")) for e in (1, 2)]
     assert _cpus(pd.DataFrame(rows)) == "CPUs AMD EPYC [none] (2 units), Intel X [amx] (1 units)"
     assert _cpus(pd.DataFrame(rows[:2])) == "CPU Intel X [amx]"
+
+
+def test_the_readme_and_docs_tables_are_the_published_csvs():
+    """The per-cell table the README shows is recomputed from the published CSV, not typed in."""
+    from pathlib import Path
+
+    from mrbench.convergence.__main__ import _expected, _markdown
+    from mrbench.convergence.cells import by_name
+
+    df = pd.read_csv(PUBLISHED / "convergence.csv")
+    summary = analysis.summary(df, _expected(by_name(None), ("gan", "mlp")))
+    table = _markdown(summary, {m: analysis.budget(df, m) for m in ("gan", "mlp") if m in set(df["model"])})
+    fix = "run `python -m mrbench.convergence report --publish` and paste docs/convergence/summary.md into the README"
+    assert (PUBLISHED / "summary.md").read_text().strip() == table.strip(), fix
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert table.strip() in readme, fix

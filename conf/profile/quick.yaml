@@ -3,13 +3,13 @@
 # `python -m mrbench.convergence check` reads docs/convergence/convergence.csv (the study's
 # own per-epoch numbers) and passes only if every study cell, at these epochs, is within 1.5
 # points of its epoch-100 level.
-# Chosen 2026-12-18 from that CSV and updated the same day on a larger one (sha256
-# a4e2f551ebe4..., 60 of the study's 64 units: 40 trained on an Intel Xeon, MLflow run
-# 7c92b409cb374a2aaed0657478ec8ee1, commit 40f1013; 20 (all_kfold_4, all_kfold_50, the MLP's
-# mic1s_kfold_100) on an AMD EPYC, MLflow run d13bb87723914982b1575926514b0e9b, commits 202757b and
-# 20a7091; both of experiment mrbench-convergence on the machine that ran them). The GAN budget is
-# set by ft_loo_4 (95); the MLP's, 98, by mic1s_kfold_100 and ft_loo_4 together (it was 85 before that
-# cell ran). The GAN's mic1s_kfold_100 units (not yet run; see the README) may raise the GAN's.
+# Chosen 2026-12-18 from that CSV and confirmed the same day on the complete study (sha256
+# 9b250e595cab..., all 64 units: 40 trained on an Intel Xeon, MLflow run
+# 7c92b409cb374a2aaed0657478ec8ee1, commit 40f1013; 24 (all_kfold_4, all_kfold_50, mic1s_kfold_100)
+# on an AMD EPYC, MLflow run d13bb87723914982b1575926514b0e9b, commits 202757b, 20a7091 and
+# 6f66490; both of experiment mrbench-convergence on the machine that ran them). The GAN budget is
+# set by ft_loo_4 (95; mic1s_kfold_100 sits 1.41 points below its level there, inside the
+# tolerance); the MLP's, 98, by mic1s_kfold_100 and ft_loo_4 together (it was 85 before that cell ran).
 # Folds are cut before epochs: 3 of the 6 folds (3 is the fewest a verdict accepts) and 6 of
 # the 72 leave-one-object-out folds (one held-out object per material).
 # `model_params.<model>` sets those parameters of that model only (by name, top level).
