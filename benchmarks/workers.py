@@ -198,13 +198,13 @@ def run_one(spec, jemalloc=False):
         torch.set_num_threads(before)
 
 
-if __name__ == "__main__":
-    print(json.dumps(_worker(json.loads(sys.argv[1]))))
-
-
 def svm_coefficient() -> float:
     """Seconds per (width x labeled x (labeled + test)) of the RBF SVM, timed once at a modest
     size in a worker process (the projection's SVM rate)."""
     n, n_test, d = 1000, 1200, 1200
     return run_one({"task": "svm", "n": n, "n_test": n_test, "d": d, "threads": 1})["seconds"] / (
         d * n * (n + n_test))
+
+
+if __name__ == "__main__":
+    print(json.dumps(_worker(json.loads(sys.argv[1]))))

@@ -172,12 +172,9 @@ def test_the_readme_and_docs_tables_are_the_published_csvs():
     """The per-cell table the README shows is recomputed from the published CSV, not typed in."""
     from pathlib import Path
 
-    from mrbench.convergence.__main__ import _expected, _markdown
-    from mrbench.convergence.cells import by_name
+    from mrbench.convergence.__main__ import study_table
 
-    df = pd.read_csv(PUBLISHED / "convergence.csv")
-    summary = analysis.summary(df, _expected(by_name(None), ("gan", "mlp")))
-    table = _markdown(summary, {m: analysis.budget(df, m) for m in ("gan", "mlp") if m in set(df["model"])})
+    _, _, table = study_table(pd.read_csv(PUBLISHED / "convergence.csv"))
     fix = "run `python -m mrbench.convergence report --publish` and paste docs/convergence/summary.md into the README"
     assert (PUBLISHED / "summary.md").read_text().strip() == table.strip(), fix
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()

@@ -46,6 +46,13 @@ def _markdown(summary, budgets) -> str:
     return "\n".join(lines)
 
 
+def study_table(df):
+    """Per-cell summary, each model's budget and the README's table, from the study's rows."""
+    summary = analysis.summary(df, _expected(by_name(None), ("gan", "mlp")))
+    budgets = {m: analysis.budget(df, m) for m in ("gan", "mlp") if m in set(df["model"])}
+    return summary, budgets, _markdown(summary, budgets)
+
+
 def _cpus(df) -> str:
     """Which CPUs trained the units (a study resumed on another machine has several)."""
     per = df.drop_duplicates(["cell", "model", "seed", "fold"])["cpu"].value_counts()
@@ -68,8 +75,7 @@ def cmd_report(a) -> int:
 
     out = Path(a.out)
     df = analysis.load(out)
-    summary = analysis.summary(df, _expected(by_name(None), ("gan", "mlp")))
-    budgets = {m: analysis.budget(df, m) for m in ("gan", "mlp") if m in set(df["model"])}
+    summary, budgets, table = study_table(df)
     csv_path = out / "convergence.csv"
     df.to_csv(csv_path, index=False)
     summary.to_csv(out / "summary.csv", index=False)
@@ -77,7 +83,6 @@ def cmd_report(a) -> int:
     fig = draw(df, budgets, out / "convergence.png",
                f"convergence study on {df['data_source'].iloc[0]} data: {n} of the study's {want} (cell, model) "
                f"pairs recorded; {_cpus(df)}")
-    table = _markdown(summary, budgets)
     (out / "summary.md").write_text(table + "\n")
     print(table)
     if not a.no_mlflow:
