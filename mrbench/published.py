@@ -108,7 +108,9 @@ def _write_json(path: Path, obj: dict) -> None:
 def export(profile: str, source: str, out: Path, experiment: str = "mrbench", log=print) -> int:
     """Write every finished grid point of (profile, source) in the store to `out`; returns how many.
 
-    A point already in `out` under the same key is rewritten only if the store holds a newer run."""
+    A point already in `out` under the same key is rewritten only if the store holds a newer run.
+    A point this checkout would not reuse (another key now, other data) is listed, not written:
+    an old budget's or old code's run left in the store is never published as current."""
     from mlflow.entities import ViewType
 
     from mrbench import tracking
@@ -127,7 +129,7 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
         if RESTORED_TAG in r.data.tags and (out / f"{r.data.tags[tracking.KEY_TAG]}.json").exists():
             continue  # restored from this very folder: the file is already its record
         newest.setdefault(r.data.tags[tracking.KEY_TAG], r)
-    n = 0
+    n, stale = 0, []
     for key, run in newest.items():
         path = out / f"{key}.json"
         if path.exists():
@@ -136,10 +138,20 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
                     continue
             except (ValueError, OSError, TypeError):
                 pass  # unreadable: rewrite it from the store
-        _write_json(path, entry_of(client, run))
+        obj = entry_of(client, run)
+        why = stale_reason(entry_from(obj, path))
+        if why:  # restore would refuse it: publishing it would only add a file that is always rerun
+            stale.append(f"{run.info.run_name or key}: {why}")
+            continue
+        _write_json(path, obj)
         n += 1
     log(f"published: {n} grid point(s) written to {out} ({len(newest)} finished in the store for "
         f"profile={profile} source={source})")
+    if stale:
+        log(f"  {len(stale)} not written: made by other code, config or data than this checkout's "
+            "(`make tables` reruns them; publish after that)")
+        for line in stale:
+            log(f"    {line}")
     return n
 
 
@@ -208,6 +220,12 @@ def read_entry(path: Path) -> Entry:
         obj = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise _fail(path, f"not a readable JSON file ({type(exc).__name__}: {str(exc)[:120]})") from None
+    return entry_from(obj, path)
+
+
+def entry_from(obj, path: Path) -> Entry:
+    """Check one parsed entry (a file's JSON, or what `export` is about to write to `path`)."""
+    path = Path(path)
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
         raise _fail(path, f"not a published grid point of format {FORMAT}")
     key, name = obj.get("key"), obj.get("run_name")

@@ -136,6 +136,19 @@ def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeyp
     assert s.restored == 1 and len(s.stale) == 1 and "another key" in s.stale[0]
 
 
+def test_export_leaves_out_points_this_checkout_would_rerun_and_names_them(points, tmp_path):
+    """A run whose key this code no longer gives (an old budget, old code) stays in the store but is
+    never published as current: restore would refuse it anyway."""
+    _, (svm, mlp) = points
+    MlflowClient().set_tag(mlp.run_id, "mrbench.key", "0" * 24)  # what an older key scheme left
+    lines: list[str] = []
+    folder = tmp_path / "published"
+    assert published.export("smoke", "simulated", folder, log=lines.append) == 1
+    assert [f.stem for f in folder.glob("*.json")] == [svm.key]
+    assert "1 not written: made by other code, config or data" in lines[1]
+    assert "T2 mlp" in lines[2] and "another key" in lines[2], lines
+
+
 @pytest.mark.parametrize("tamper, words", [
     (lambda e: "not json {", "not a readable JSON file"),
     (lambda e: {**e, "artifacts": {**e["artifacts"], "../../evil.sh": "rm -rf /"}}, "artifacts must be texts"),
