@@ -134,10 +134,21 @@ def measured_points(folder) -> list[dict]:
     return out
 
 
+def busy_seconds(intervals) -> float:
+    """Seconds during which at least one of the (start, end) intervals runs: a table's wall time
+    even when it was built in several runs hours apart (the idle gaps between them left out)."""
+    total, reach = 0.0, float("-inf")
+    for start, end in sorted(intervals):
+        if end > reach:
+            total += end - max(start, reach)
+            reach = end
+    return total
+
+
 def check(profile: str, folder, rates: dict, workers: int) -> list[str]:
     """Lines comparing each published point's measured wall time with its projection, per model
-    and per table (a table whole in the folder also gets its measured span against the packed
-    projection)."""
+    and per table (a table whole in the folder also gets its measured span, the time with at least
+    one of its points running, against the packed projection)."""
     jobs = {j["name"]: j for j in grid_trainings(profile)}
     got = [m for m in measured_points(folder) if m["name"] in jobs]
     lines = [f"{len(got)} published points of {profile} in {folder} "
@@ -156,9 +167,9 @@ def check(profile: str, folder, rates: dict, workers: int) -> list[str]:
         if len(mine) < len(in_table):
             lines.append(f"  table {table}: {len(mine)} of {len(in_table)} points published, no span")
             continue
-        span = (max(m["end"] for m in mine) - min(m["start"] for m in mine)) / 1e3
+        span = busy_seconds((m["start"], m["end"]) for m in mine) / 1e3
         proj = project(profile, rates["gan"], rates["mlp"], rates["svm"], workers=workers, jobs=in_table)
-        lines.append(f"  table {table}: measured span {span / 60:.1f} min; projected, packed "
+        lines.append(f"  table {table}: measured span {span / 60:.1f} min (time with a point running); projected, packed "
                      f"{proj['wall_seconds'] / 60:.1f} min, spread evenly {proj['total_seconds'] / 60:.1f} min")
     return lines
 

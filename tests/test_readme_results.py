@@ -1,0 +1,80 @@
+"""The README's quick-profile numbers are the published results', not typed in by hand.
+
+The published points (docs/results/quick-simulated/) are restored into a fresh store and the
+report is compiled from it, as `make tables` would on a fresh checkout; the README's table 2 and
+its verdict table must then say what that report says."""
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from mrbench import published
+from mrbench.mlflow_store import MlflowStore
+from mrbench.report import compile_report
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text()
+MODALITY = {"F+T": "force_temperature", "F+T+M": "force_temperature_contact_mic"}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, empty_store_file):
+    """(results, verdicts) of the report compiled from the published quick points alone."""
+    tmp = tmp_path_factory.mktemp("readme")
+    (tmp / "mlruns").mkdir()
+    shutil.copy(empty_store_file, tmp / "mlruns" / "mlflow.db")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp}/mlruns/mlflow.db")
+        mp.setenv("MRBENCH_HOME", str(tmp))
+        mp.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+        s = published.restore(MlflowStore(), published.folder_for("quick", "simulated"), log=lambda s: None)
+        assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
+        paths = compile_report(out=tmp / "report", profile="quick", source="simulated",
+                               log_to_mlflow=False, make_figures=False)
+    return pd.read_csv(paths.results), pd.read_csv(Path(paths.results).parent / "verdicts.csv")
+
+
+def _section(start: str) -> str:
+    i = README.index(start)
+    return README[i:README.index("\n\n**", i + len(start))]
+
+
+def _rows(text: str, first_cell: str) -> list[list[str]]:
+    return [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in text.splitlines() if re.match(rf"\|\s*{first_cell}", line)]
+
+
+def test_readme_table_2_is_the_published_points(report):
+    results, _ = report
+    t2 = results[(results.table == 2) & results["mean"].notna()]
+    rows = _rows(_section("**Table 2 at the converged quick, measured end to end**"), "(SVM|MLP) ")
+    assert len(rows) == 4
+    for model, modality, *cells in rows:
+        for pct, cell in zip((1, 2, 4, 8, 16, 50, 100), cells):
+            (r,) = t2[(t2.model == model.lower()) & (t2.modality == MODALITY[modality])
+                      & (t2.value.astype(float) == pct)].itertuples()
+            assert cell == f"{r.mean:.1f} ({r.paper:.1f})", (model, modality, pct)
+
+
+def test_readme_verdicts_are_the_published_points_verdicts(report):
+    _, verdicts = report
+    rows = _rows(_section("**The paper's claims at quick, as the report reads them**"), r"[^-\s]")[1:]
+    shown = {claim: status.strip("*") for claim, status, *_ in rows}
+    assert shown == dict(zip(verdicts.claim, verdicts.status))
+
+
+def test_readme_headline_cell_is_the_published_points(report):
+    results, _ = report
+    cell = results[(results.modality == "force_temperature") & (results.protocol == "kfold6")
+                   & (results.axis == "labeled_pct") & (results.value.astype(float) == 4) & results["mean"].notna()]
+    rows = _rows(_section("**The headline cell at today's quick budgets**"), "(GAN|MLP|RBF SVM) ")
+    assert len(rows) == 3
+    for name, acc, interval, paper in rows:
+        model = "svm" if "SVM" in name else name.split()[0].lower()
+        (r,) = cell[cell.model == model].itertuples()
+        assert (acc, interval, paper) == (f"{r.mean:.1f} ± {r.std:.1f} %", f"{r.ci95_low:.1f}-{r.ci95_high:.1f}",
+                                          f"{r.paper:.1f}"), name
