@@ -139,8 +139,11 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
             except (ValueError, OSError, TypeError):
                 pass  # unreadable: rewrite it from the store
         obj = entry_of(client, run)
-        why = stale_reason(entry_from(obj, path))
-        if why:  # restore would refuse it: publishing it would only add a file that is always rerun
+        try:
+            why = stale_reason(entry_from(obj, path))
+        except PublishedError as exc:  # e.g. a NaN metric: restore would refuse the file
+            why = f"restore would refuse its file: {exc}"
+        if why:  # publishing it would only add a file that is always rerun
             stale.append(f"{run.info.run_name or key}: {why}")
             continue
         _write_json(path, obj)
@@ -148,8 +151,8 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
     log(f"published: {n} grid point(s) written to {out} ({len(newest)} finished in the store for "
         f"profile={profile} source={source})")
     if stale:
-        log(f"  {len(stale)} not written: made by other code, config or data than this checkout's "
-            "(`make tables` reruns them; publish after that)")
+        log(f"  {len(stale)} not written: made by other code, config or data than this checkout's, or "
+            "not restorable (`make tables` reruns them; publish after that)")
         for line in stale:
             log(f"    {line}")
     return n

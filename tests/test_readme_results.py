@@ -39,8 +39,10 @@ def report(tmp_path_factory, empty_store_file):
 
 
 def _section(start: str) -> str:
+    """From `start` to the next bold-led paragraph or heading."""
     i = README.index(start)
-    return README[i:README.index("\n\n**", i + len(start))]
+    ends = [README.find(end, i + len(start)) for end in ("\n\n**", "\n#")]
+    return README[i:min(e for e in ends if e >= 0)]
 
 
 def _rows(text: str, first_cell: str) -> list[list[str]]:
