@@ -64,18 +64,18 @@ def test_projection_packs_grid_points_as_make_tables_launches_them():
     assert projection.makespan([1, 1, 1, 10], 2) == 11  # the long point starts last
     assert projection.makespan([3, 3, 3, 3], 2) == 6
     assert projection.makespan([3, 3, 3, 3], 1) == 12
-
-
-def test_a_table_built_in_two_runs_hours_apart_spans_its_busy_time_only():
-    assert projection.busy_seconds([(0, 10), (5, 20), (20, 25)]) == 25  # one sweep, two workers
-    assert projection.busy_seconds([(100, 160), (0, 50), (10, 30)]) == 110  # two runs, a gap of 50
-    assert projection.busy_seconds([]) == 0
     # SVM points with svm_coef 1, one labeled row, no test rows: a point's seconds = its width
     jobs = [dict(table=t, model="svm", folds=1, n_features=w, n_labeled=1, n_test=0)
             for t, widths in ((1, (10, 1, 1, 1)), (2, (4, 4))) for w in widths]
     p = projection.project("quick", 0.0, 0.0, 1.0, workers=2, jobs=jobs)
     assert p["wall_seconds_by_table"] == {1: 10, 2: 4} and p["wall_seconds"] == 14
     assert p["total_seconds"] == pytest.approx((13 + 8) / 2) and p["trainings"]["svm"] == 6
+
+
+def test_a_table_built_in_two_runs_hours_apart_spans_its_busy_time_only():
+    assert projection.busy_seconds([(0, 10), (5, 20), (20, 25)]) == 25  # one sweep, two workers
+    assert projection.busy_seconds([(100, 160), (0, 50), (10, 30)]) == 110  # two runs, a gap of 50
+    assert projection.busy_seconds([]) == 0
 
 
 def test_projection_command_reads_the_bench_record(tmp_path, capsys, monkeypatch):

@@ -35,7 +35,7 @@ def report(tmp_path_factory, empty_store_file):
         assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
         paths = compile_report(out=tmp / "report", profile="quick", source="simulated",
                                log_to_mlflow=False, make_figures=False)
-    return pd.read_csv(paths.results), pd.read_csv(Path(paths.results).parent / "verdicts.csv")
+    return pd.read_csv(paths.results), pd.read_csv(paths.verdicts)
 
 
 def _section(start: str) -> str:
