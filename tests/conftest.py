@@ -43,16 +43,25 @@ def empty_store_file(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def fresh_store(empty_store_file):
+    """fresh_store(home, monkeypatch) -> URI: points the environment at a new, empty store
+    under home/mlruns (a copy of the template), for tests that need a second or a module store."""
+    def make(home: Path, monkeypatch) -> str:
+        (home / "mlruns").mkdir(parents=True, exist_ok=True)
+        shutil.copy(empty_store_file, home / "mlruns" / "mlflow.db")
+        uri = f"sqlite:///{home}/mlruns/mlflow.db"
+        monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+        monkeypatch.setenv("MRBENCH_HOME", str(home))
+        monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+        return uri
+    return make
+
+
 @pytest.fixture
-def store(tmp_path, monkeypatch, empty_store_file):
+def store(tmp_path, monkeypatch, fresh_store):
     """A fresh SQLite MLflow store in tmp_path; returns its URI."""
-    (tmp_path / "mlruns").mkdir()
-    shutil.copy(empty_store_file, tmp_path / "mlruns" / "mlflow.db")
-    uri = f"sqlite:///{tmp_path}/mlruns/mlflow.db"
-    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
-    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
-    monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
-    return uri
+    return fresh_store(tmp_path, monkeypatch)
 
 
 @pytest.fixture

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -28,7 +27,7 @@ def points(store, make_cfg):
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory, empty_store_file):
+def exported(tmp_path_factory, fresh_store):
     """One exported smoke grid point (an SVM), made once for the tests that only read the file."""
     from hydra import compose, initialize_config_dir
 
@@ -36,8 +35,7 @@ def exported(tmp_path_factory, empty_store_file):
 
     tmp = tmp_path_factory.mktemp("exported")
     with pytest.MonkeyPatch.context() as mp:
-        _fresh_store(tmp, mp, empty_store_file, name="source")
-        mp.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+        fresh_store(tmp / "source", mp)
         register()
         with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
             cfg = compose("config", overrides=["profile=smoke", f"cache_dir={tmp}/cache", "model=svm", "table=2"])
@@ -47,23 +45,13 @@ def exported(tmp_path_factory, empty_store_file):
     return path
 
 
-def _fresh_store(tmp_path, monkeypatch, empty_store_file, name="other"):
-    home = tmp_path / name
-    (home / "mlruns").mkdir(parents=True)
-    shutil.copy(empty_store_file, home / "mlruns" / "mlflow.db")
-    uri = f"sqlite:///{home}/mlruns/mlflow.db"
-    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
-    monkeypatch.setenv("MRBENCH_HOME", str(home))
-    return uri
-
-
 def _export(folder):
     assert published.export("smoke", "simulated", folder, log=lambda s: None) == 2
     return sorted(folder.glob("*.json"))
 
 
 def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, store, tmp_path, monkeypatch,
-                                                                         empty_store_file):
+                                                                         fresh_store):
     cfgs, first = points
     first_uri = store
     folder = tmp_path / "published"
@@ -72,7 +60,7 @@ def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, st
     entry = json.loads(files[0].read_text())
     assert set(entry["artifacts"]) == {"config.yaml", "folds.csv", "confusion.csv"}
 
-    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    uri = fresh_store(tmp_path / "other", monkeypatch)
     s = published.restore(MlflowStore(), folder, log=lambda s: None)
     assert (s.restored, s.present, s.stale, s.invalid) == (2, 0, [], [])
     for cfg, before, model in zip(cfgs, first, ("svm", "mlp")):
@@ -110,13 +98,13 @@ def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, st
     assert {f: f.read_text() for f in files} == before
 
 
-def test_mlflow_and_process_tags_are_never_taken_from_a_file(points, tmp_path, monkeypatch, empty_store_file):
+def test_mlflow_and_process_tags_are_never_taken_from_a_file(points, tmp_path, monkeypatch, fresh_store):
     folder = tmp_path / "published"
     path = _export(folder)[0]
     entry = json.loads(path.read_text())
     entry["tags"].update({"mlflow.parentRunId": "0" * 32, "mrbench.pid": "1", "mlflow.user": "mallory"})
     path.write_text(json.dumps(entry))
-    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    uri = fresh_store(tmp_path / "other", monkeypatch)
     assert published.restore(MlflowStore(), folder, log=lambda s: None).restored == 2
     c = MlflowClient(uri)
     run = c.search_runs([c.get_experiment_by_name("mrbench").experiment_id], f"tags.`mrbench.key` = '{path.stem}'")[0]
@@ -124,14 +112,14 @@ def test_mlflow_and_process_tags_are_never_taken_from_a_file(points, tmp_path, m
     assert run.data.tags["mrbench.pid"] != "1"
 
 
-def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeypatch, empty_store_file):
+def test_points_of_other_code_or_config_are_not_reused(points, tmp_path, monkeypatch, fresh_store):
     folder = tmp_path / "published"
     path = _export(folder)[0]
     entry = json.loads(path.read_text())
     entry["artifacts"]["config.yaml"] = entry["artifacts"]["config.yaml"].replace("seed: 0", "seed: 7", 1)
     assert "seed: 7" in entry["artifacts"]["config.yaml"]
     path.write_text(json.dumps(entry))
-    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    fresh_store(tmp_path / "other", monkeypatch)
     s = published.restore(MlflowStore(), folder, log=lambda s: None)
     assert s.restored == 1 and len(s.stale) == 1 and "another key" in s.stale[0]
 
@@ -189,39 +177,39 @@ def test_the_projection_is_checked_against_published_measured_points(exported):
 
 
 def test_restore_skips_an_unreadable_file_restores_the_rest_and_the_fix_works(points, tmp_path, monkeypatch,
-                                                                              empty_store_file):
+                                                                              fresh_store):
     folder = tmp_path / "published"
     path = _export(folder)[0]
     path.write_text("not json {")
-    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    fresh_store(tmp_path / "other", monkeypatch)
     s = published.restore(MlflowStore(), folder, log=lambda s: None)
     assert s.restored == 1 and len(s.invalid) == 1 and str(path) in s.invalid[0]
     path.unlink()  # the fix the message gives: the point is then simply rerun by its sweep
     assert published.restore(MlflowStore(), folder, log=lambda s: None).invalid == []
 
 
-def test_the_command_line_exports_and_restores(points, tmp_path, monkeypatch, empty_store_file, capsys):
+def test_the_command_line_exports_and_restores(points, tmp_path, monkeypatch, fresh_store, capsys):
     folder = tmp_path / "pub"
     assert published.main(["export", "--profile", "smoke", "--folder", str(folder)]) == 0
     assert "2 grid point(s) written" in capsys.readouterr().out
-    _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    fresh_store(tmp_path / "other", monkeypatch)
     assert published.main(["restore", "--profile", "smoke", "--folder", str(folder)]) == 0
     assert "2 restored" in capsys.readouterr().out
 
 
 def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp_path, monkeypatch,
-                                                                      empty_store_file, capsys):
+                                                                      fresh_store, capsys):
     from mrbench import make_tables
 
     folder = tmp_path / "docs-results"
     _export(folder / "smoke-simulated")
     monkeypatch.setattr(published, "PUBLISHED_DIR", folder)
     monkeypatch.setattr(published, "folder_for", lambda p, s: folder / f"{p}-{s}")
-    uri = _fresh_store(tmp_path, monkeypatch, empty_store_file)
+    uri = fresh_store(tmp_path / "other", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report"]) == 0
     assert "== make tables: published results" in capsys.readouterr().out
     assert len(MlflowClient(uri).search_runs([MlflowClient(uri).get_experiment_by_name("mrbench").experiment_id],
                                              "tags.`mrbench.run_kind` = 'grid_point'")) == 2
-    _fresh_store(tmp_path, monkeypatch, empty_store_file, name="third")
+    fresh_store(tmp_path / "third", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report", "--no-published"]) == 0
     assert "published" not in capsys.readouterr().out

@@ -6,7 +6,6 @@ its verdict table must then say what that report says."""
 from __future__ import annotations
 
 import re
-import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -22,15 +21,11 @@ MODALITY = {"F+T": "force_temperature", "F+T+M": "force_temperature_contact_mic"
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory, empty_store_file):
+def report(tmp_path_factory, fresh_store):
     """(results, verdicts) of the report compiled from the published quick points alone."""
     tmp = tmp_path_factory.mktemp("readme")
-    (tmp / "mlruns").mkdir()
-    shutil.copy(empty_store_file, tmp / "mlruns" / "mlflow.db")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp}/mlruns/mlflow.db")
-        mp.setenv("MRBENCH_HOME", str(tmp))
-        mp.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+        fresh_store(tmp, mp)
         s = published.restore(MlflowStore(), published.folder_for("quick", "simulated"), log=lambda s: None)
         assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
         paths = compile_report(out=tmp / "report", profile="quick", source="simulated",

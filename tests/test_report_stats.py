@@ -158,3 +158,20 @@ def test_verdicts_are_inconclusive_on_few_folds_short_budgets_and_tiny_data():
     tiny = cells.assign(labeled_per_material=1.0)
     v = verdicts(tiny, comp, runs, "smoke", thresholds={})
     assert v.loc[v["claim"].str.contains("~90 %"), "reason"].str.contains("data too small").all()
+
+
+def test_best_modality_and_window_claims_wait_for_the_cells_they_compare_against():
+    """With only some rivals or without the longest window, the claims are not read (a
+    force+temperature 'best' against one rival, or a loss counted from 0.5 s, would overclaim)."""
+    cells, comp, runs = _paper_cells()
+    t1 = (cells["table"] == 1) & cells["value"].isin(["1", "2", "4"])
+    rivals = t1 & ~cells["modality"].isin(["force_temperature", "force"])
+    cells.loc[rivals, ["n", "mean"]] = [0, np.nan]
+    t5_long = (cells["table"] == 5) & (cells["modality"] == "force_temperature") & (cells["value"] == "4")
+    cells.loc[t5_long, ["n", "mean"]] = [0, np.nan]
+    v = verdicts(cells, comp, runs, "paper", thresholds={})
+    best = v[v["claim"].str.contains("best modality")].iloc[0]
+    assert best["status"] == "not measured" and "1 %: 2 of 7 sets" in best["evidence"], best["evidence"]
+    win = v[v["claim"].str.contains("short contact windows")].iloc[0]
+    assert win["status"] == "not measured" and "force+temperature 4 s" in win["evidence"], win["evidence"]
+    assert "microphone" not in win["evidence"].split(":")[-1]

@@ -20,11 +20,12 @@ How a claim is read, so a verdict can be argued with (TOLERANCE and the floors b
   matched (modality, labeled %) and by at least FAR_BELOW points on average (the paper: ~18);
 - force+temperature best at few labels: the best of the seven modality sets at 1 % and 2 %
   labeled and within TOLERANCE of the best at 4 % (the paper ties all three modalities there);
+  a fraction is read only once every set ran at it;
 - more unlabeled data helps: per modality set, accuracy rises from the smallest to the largest
   pool by at least POOL_GAIN points with Spearman's rho >= POOL_RHO over the pools;
 - short windows hurt force/temperature more than the microphone: at every window <= 0.5 s that
-  both schedules share, force+temperature loses more points from its longest window than the
-  microphone loses from its own;
+  both schedules share, force+temperature loses more points from its longest window (4 s) than
+  the microphone loses from its own (1 s); both longest windows must have run;
 - little benefit for leave-one-object-out: the GAN's mean gain over the better supervised model
   across the leave-one-object-out cells is at most TOLERANCE points.
 """
@@ -179,10 +180,19 @@ def _loo_far_below(cells):
 
 def _ft_best_few_labels(cells):
     claim = "force+temperature is the best modality set with few labels (1-4 %, 6-fold)"
-    t = _measured(_pick(cells, 1, protocol="kfold6"))
-    t = t[t["value"].isin(["1", "2", "4"])]
-    if t.empty or FT not in set(t["modality"]) or t["modality"].nunique() < 2:
-        return _row(claim, "not measured", "table 1 lacks force+temperature or any other set at 1-4 % labeled")
+    grid = _pick(cells, 1, protocol="kfold6")
+    grid = grid[grid["value"].isin(["1", "2", "4"])]
+    t = _measured(grid)
+    # "Best" is against every set of the table: a fraction counts only once all of them ran there.
+    complete = [v for v, g in grid.groupby("value", sort=False)
+                if set(g["modality"]) == set(t[t["value"] == v]["modality"])]
+    if not complete:
+        have = "; ".join(f"{v} %: {t[t['value'] == v]['modality'].nunique()} of "
+                         f"{grid[grid['value'] == v]['modality'].nunique()} sets"
+                         for v in ("1", "2", "4") if v in set(grid["value"]))
+        return _row(claim, "not measured", "table 1 has no fraction of 1-4 % labeled with every modality set "
+                    f"measured ({have or 'no cells'})")
+    t = t[t["value"].isin(complete)]
     parts, best_at, close_at_4 = [], [], True
     for value, g in t.groupby("value", sort=False):
         if FT not in set(g["modality"]):
@@ -233,10 +243,17 @@ def _pool_helps(cells):
 
 def _short_windows(cells):
     claim = "short contact windows hurt force+temperature more than the microphone (table 5, fully labeled)"
-    ft = _measured(_pick(cells, 5, modality=FT))
-    mic = _measured(_pick(cells, 5, modality=MIC))
+    ft_grid, mic_grid = _pick(cells, 5, modality=FT), _pick(cells, 5, modality=MIC)
+    ft, mic = _measured(ft_grid), _measured(mic_grid)
     if len(ft) < 2 or len(mic) < 2:
         return _row(claim, "not measured", "table 5 needs at least two windows of force+temperature and of the microphone")
+    # A loss is counted from the set's longest window of the table, not from its longest one measured so far.
+    missing = [f"{name} {g['value'].astype(float).max():g} s" for name, g, m in
+               (("force+temperature", ft_grid, ft), ("microphone", mic_grid, mic))
+               if g["value"].astype(float).max() not in set(m["value"].astype(float))]
+    if missing:
+        return _row(claim, "not measured", "table 5 lacks the longest window the losses are counted from: "
+                    + ", ".join(missing))
 
     def drops(g):
         g = g.assign(s=g["value"].astype(float)).set_index("s").sort_index()
