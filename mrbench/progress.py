@@ -70,9 +70,38 @@ class Progress:
             self._last_line = now
             self._write(line)
 
-    def end_fold(self, accuracy: float) -> None:
+    def worker_callback(self, k: int) -> "WorkerEpochLog":
+        """An epoch callback for fold k (0-based) fitted in another process (fold_jobs > 1)."""
+        return WorkerEpochLog(self.prefix, k, self.n_folds)
+
+    def end_fold(self, accuracy: float, seconds: float | None = None) -> None:
+        """`seconds`: the fold's own time where it ran beside others (else since start_fold)."""
         now = time.perf_counter()
         done = self.fold + 1
         eta = (now - self.t0) / done * (self.n_folds - done)
+        took = now - self._fold_t0 if seconds is None else seconds
         self._write(f"{self.prefix}fold {done}/{self.n_folds} accuracy {100 * accuracy:.1f} % "
-                    f"({now - self._fold_t0:.1f} s, ETA {_fmt(eta)})")
+                    f"({took:.1f} s, ETA {_fmt(eta)})")
+
+
+class WorkerEpochLog:
+    """Epoch lines from a fold fitted in a worker process: plain lines on the worker's stderr
+    (the parent's log), one per `interval` seconds and at the last epoch, with the fold's ETA.
+    Picklable (holds no stream), so it travels to joblib's workers with the fold's task."""
+
+    def __init__(self, prefix: str, k: int, n_folds: int, interval: float = 30.0):
+        self.prefix, self.k, self.n_folds, self.interval = prefix, k, n_folds, interval
+        self._first = self._last = None
+
+    def __call__(self, epoch: int, n_epochs: int, logs: dict | None = None) -> None:
+        now = time.perf_counter()
+        if self._first is None:
+            self._first, self._first_epoch = now, epoch
+        if epoch != n_epochs and self._last is not None and now - self._last < self.interval:
+            return
+        self._last = now
+        done = epoch - self._first_epoch
+        eta = (now - self._first) / done * (n_epochs - epoch) if done else None
+        sys.stderr.write(f"{self.prefix}fold {self.k + 1}/{self.n_folds} epoch {epoch}/{n_epochs} "
+                         f"(in a worker) fold ETA {'--:--' if eta is None else _fmt(eta)}\n")
+        sys.stderr.flush()

@@ -250,15 +250,35 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
     progress.start()
     records = []
     try:
-        for rec in evaluate(make_estimator, X, y, folds, batch=batch, jobs=jobs, progress=progress,
-                            context={"labeled_pct": float(cfg.labeled_pct), "seed": int(cfg.seed)}):
+        if jobs > 1 and not is_fold_evaluator(probe):
+            fold_records, seconds = _folds_in_workers(make_estimator, X, y, folds, jobs, progress), True
+        else:
+            fold_records = evaluate(make_estimator, X, y, folds, batch=batch, jobs=jobs, progress=progress,
+                                    context={"labeled_pct": float(cfg.labeled_pct), "seed": int(cfg.seed)})
+            seconds = False
+        for rec in fold_records:
             records.append(rec)
             store.record_fold(claim, {**rec.summary(), "model": model_name, "n_folds": len(folds)}, rec.history)
-            progress.end_fold(rec.accuracy)
+            progress.end_fold(rec.accuracy, rec.fit_time + rec.predict_time if seconds else None)
     except Exception as exc:
         exc.mrbench_records = records  # the folds that did finish, for the failure's summary
         raise
     return records
+
+
+def _folds_in_workers(make_estimator, X, y, folds, jobs: int, progress):
+    """Folds fitted `jobs` at a time in joblib's processes, as `evaluate(jobs=...)` fits them
+    (the same `_fit_one` per fold), but each with an epoch callback that prints its progress:
+    evaluation.py is part of every grid point's code key, so this lives here."""
+    from joblib import Parallel, delayed
+
+    from mrbench.evaluation import _fit_one
+
+    tasks = (delayed(_fit_one)(make_estimator, X, y, f, i + 1, progress.worker_callback(i))
+             for i, f in enumerate(folds))
+    for i, rec in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks)):
+        progress.start_fold(i)
+        yield rec
 
 
 def open_store(cfg: DictConfig):

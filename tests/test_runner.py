@@ -317,3 +317,38 @@ def test_bf16_on_a_cpu_without_bf16_matmuls_is_flagged_before_training(store, ma
     assert ("no bf16 matmul instructions" in text) is warned
     if warned:
         assert "use model.precision=float32" in text
+
+
+def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tmp_path):
+    """fold_jobs=2: each worker's fold prints epoch lines with its ETA (there were none for the
+    whole fit before), and a finished fold reports its own time, not ~0 s."""
+    import os
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    r = subprocess.run([sys.executable, "-m", "mrbench", "profile=smoke", "model=mlp", "fold_jobs=2", "device=cpu",
+                        "profile.model_params.mlp.epochs=4", f"cache_dir={tmp_path}/cache",
+                        f"hydra.run.dir={tmp_path}/out"], cwd=Path(__file__).resolve().parent.parent, env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    log = r.stdout + r.stderr
+    for k in (1, 2):
+        assert re.search(rf"fold {k}/2 epoch 4/4 \(in a worker\) fold ETA 00:00", log), log[-2000:]
+    times = [float(t) for t in re.findall(r"fold \d/2 accuracy [\d.]+ % \(([\d.]+) s", log)]
+    assert len(times) == 2 and all(t > 0.05 for t in times), log[-2000:]
+
+
+def test_worker_epoch_log_is_picklable_and_rate_limited(capsys):
+    import pickle
+
+    from mrbench.progress import Progress
+
+    cb = pickle.loads(pickle.dumps(Progress("T1 gan", 3).worker_callback(1)))
+    for e in range(1, 6):
+        cb(e, 5)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines[0] == "fold 2/3 epoch 1/5 (in a worker) fold ETA --:--"
+    assert lines[-1] == "fold 2/3 epoch 5/5 (in a worker) fold ETA 00:00" and len(lines) == 2
