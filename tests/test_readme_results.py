@@ -14,6 +14,7 @@ import pytest
 from mrbench import published
 from mrbench.mlflow_store import MlflowStore
 from mrbench.report import compile_report
+from mrbench.report.tables import verdicts_table
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -58,10 +59,11 @@ def test_readme_table_2_is_the_published_points(report):
 
 
 def test_readme_verdicts_are_the_published_points_verdicts(report):
+    """Every row, word for word (`mrbench.report.tables.verdicts_table` renders it)."""
     _, verdicts = report
-    rows = _rows(_section("**The paper's claims at quick, as the report reads them**"), r"[^-\s]")[1:]
-    shown = {claim: status.strip("*") for claim, status, *_ in rows}
-    assert shown == dict(zip(verdicts.claim, verdicts.status))
+    section = _section("**The paper's claims at quick, as the report reads them**")
+    shown = [line for line in section.splitlines() if line.startswith("|")]
+    assert shown == verdicts_table(verdicts).splitlines()
 
 
 def test_readme_headline_cell_is_the_published_points(report):
@@ -75,3 +77,13 @@ def test_readme_headline_cell_is_the_published_points(report):
         (r,) = cell[cell.model == model].itertuples()
         assert (acc, interval, paper) == (f"{r.mean:.1f} ± {r.std:.1f} %", f"{r.ci95_low:.1f}-{r.ci95_high:.1f}",
                                           f"{r.paper:.1f}"), name
+
+
+def test_the_readme_writer_replaces_only_the_verdict_table():
+    from benchmarks.readme_results import VERDICTS_START, replace_verdicts
+
+    text = f"intro\n\n{VERDICTS_START} words:\n\n| a | b |\n|---|---|\n| old | row |\n\n## Next\n| keep | me |\n"
+    out = replace_verdicts(text, "| a | b |\n|---|---|\n| new | row |")
+    assert "| new | row |" in out and "| old | row |" not in out and out.endswith("## Next\n| keep | me |\n")
+    with pytest.raises(ValueError, match="no table after"):
+        replace_verdicts(f"{VERDICTS_START} but no table\n", "| x |")

@@ -177,6 +177,17 @@ def verdicts_markdown(verdicts: pd.DataFrame, meta: Meta) -> str:
     return "\n".join(lines + [""])
 
 
+def verdicts_table(verdicts: pd.DataFrame) -> str:
+    """The verdicts as one Markdown table (the README's): claim, verdict, evidence, paper, basis."""
+    lines = ["| claim | verdict | evidence (the report's words) | paper | epochs; folds |", "|---|---|---|---|---|"]
+    for v in verdicts.astype(object).where(verdicts.notna(), "").astype(str).to_dict("records"):
+        status = v["status"] if v["status"] == "not measured" else f"**{v['status']}**"
+        basis = f"{v['epochs']}; {v['n_folds']}" if v["n_folds"] else ""
+        cells = [v["claim"], status, v["evidence"], v["paper"], basis]
+        lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
+    return "\n".join(lines)
+
+
 def document_markdown(cells, comparisons, verdicts, layouts, meta: Meta, figures: list[str],
                       notes: dict[int, list[str]] | None = None) -> str:
     head = [f"# mrbench report: the paper's tables 1-6 (profile `{meta.profile}`, data `{meta.source}`)", "",
