@@ -12,31 +12,14 @@ import argparse
 import os
 import re
 import tempfile
-from contextlib import contextmanager
 from pathlib import Path
+from unittest.mock import patch
 
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 VERDICTS_START = "**The paper's claims at quick, as the report reads them**"
-
-
-@contextmanager
-def _environment(**values):
-    before = {k: os.environ.get(k) for k in values}
-    os.environ.update({k: v for k, v in values.items() if v is not None})
-    for k, v in values.items():
-        if v is None:
-            os.environ.pop(k, None)
-    try:
-        yield
-    finally:
-        for k, v in before.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def compiled(profile: str = "quick", source: str = "simulated") -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -47,12 +30,14 @@ def compiled(profile: str = "quick", source: str = "simulated") -> tuple[pd.Data
 
     with tempfile.TemporaryDirectory(prefix="mrbench-readme-") as tmp:
         (Path(tmp) / "mlruns").mkdir()
-        with _environment(MLFLOW_TRACKING_URI=f"sqlite:///{tmp}/mlruns/mlflow.db", MRBENCH_HOME=tmp,
-                          MRBENCH_EXPERIMENT_ID=None):
-            s = published.restore(MlflowStore(), published.folder_for(profile, source), log=lambda s: None)
+        with patch.dict(os.environ, MLFLOW_TRACKING_URI=f"sqlite:///{tmp}/mlruns/mlflow.db", MRBENCH_HOME=tmp):
+            os.environ.pop("MRBENCH_EXPERIMENT_ID", None)  # restored with the rest on the way out
+            folder = published.folder_for(profile, source)
+            s = published.restore(MlflowStore(), folder, log=lambda s: None)
             if s.stale or s.invalid:
-                raise SystemExit(f"published points that do not restore under this checkout: {s.stale or s.invalid}; "
-                                 "rerun them (make tables) and `make publish` before updating the README")
+                raise SystemExit(f"published points that do not restore under this checkout: {s.stale + s.invalid}; "
+                                 f"delete those files from {folder}, rerun their points (make tables) and "
+                                 "`make publish` before writing the README")
             paths = compile_report(out=Path(tmp) / "report", profile=profile, source=source,
                                    log_to_mlflow=False, make_figures=False)
             return pd.read_csv(paths.results), pd.read_csv(paths.verdicts)
