@@ -22,24 +22,32 @@ README = ROOT / "README.md"
 VERDICTS_START = "**The paper's claims at quick, as the report reads them**"
 
 
-def compiled(profile: str = "quick", source: str = "simulated") -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(results, verdicts) of the report on the published points of `profile` alone."""
+def compile_published(profile: str, source: str, out: Path):
+    """Restore the published points of `profile` into the store the environment names and compile
+    the report into `out`: (the restore's summary, the report's paths)."""
     from mrbench import published
     from mrbench.mlflow_store import MlflowStore
     from mrbench.report import compile_report
+
+    summary = published.restore(MlflowStore(), published.folder_for(profile, source), log=lambda s: None)
+    paths = compile_report(out=out, profile=profile, source=source, log_to_mlflow=False, make_figures=False)
+    return summary, paths
+
+
+def compiled(profile: str = "quick", source: str = "simulated") -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(results, verdicts) of the report on the published points of `profile` alone, in a
+    throw-away store."""
+    from mrbench import published
 
     with tempfile.TemporaryDirectory(prefix="mrbench-readme-") as tmp:
         (Path(tmp) / "mlruns").mkdir()
         with patch.dict(os.environ, MLFLOW_TRACKING_URI=f"sqlite:///{tmp}/mlruns/mlflow.db", MRBENCH_HOME=tmp):
             os.environ.pop("MRBENCH_EXPERIMENT_ID", None)  # restored with the rest on the way out
-            folder = published.folder_for(profile, source)
-            s = published.restore(MlflowStore(), folder, log=lambda s: None)
+            s, paths = compile_published(profile, source, Path(tmp) / "report")
             if s.stale or s.invalid:
                 raise SystemExit(f"published points that do not restore under this checkout: {s.stale + s.invalid}; "
-                                 f"delete those files from {folder}, rerun their points (make tables) and "
-                                 "`make publish` before writing the README")
-            paths = compile_report(out=Path(tmp) / "report", profile=profile, source=source,
-                                   log_to_mlflow=False, make_figures=False)
+                                 f"delete those files from {published.folder_for(profile, source)}, rerun their "
+                                 "points (make tables) and `make publish` before writing the README")
             return pd.read_csv(paths.results), pd.read_csv(paths.verdicts)
 
 

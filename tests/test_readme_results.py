@@ -11,9 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mrbench import published
-from mrbench.mlflow_store import MlflowStore
-from mrbench.report import compile_report
+from benchmarks.readme_results import compile_published
 from mrbench.report.tables import verdicts_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -27,10 +25,8 @@ def report(tmp_path_factory, fresh_store):
     tmp = tmp_path_factory.mktemp("readme")
     with pytest.MonkeyPatch.context() as mp:
         fresh_store(tmp, mp)
-        s = published.restore(MlflowStore(), published.folder_for("quick", "simulated"), log=lambda s: None)
+        s, paths = compile_published("quick", "simulated", tmp / "report")
         assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
-        paths = compile_report(out=tmp / "report", profile="quick", source="simulated",
-                               log_to_mlflow=False, make_figures=False)
     return pd.read_csv(paths.results), pd.read_csv(paths.verdicts)
 
 
