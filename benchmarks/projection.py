@@ -14,13 +14,7 @@ import heapq
 import math
 
 from benchmarks.flops import PAPER, flops_per_iteration, mlp_flops
-
-def _n_features(modality: str, ft: float = 4.0, mic: float = 0.2) -> int:
-    """Feature width: force 2 x 100 ft, temperature 100 ft, mel 128 x (1 + 48000 mic // 512)."""
-    from mrbench.features import modality_parts
-    size = {"force": 2 * round(100 * ft), "temperature": round(100 * ft),
-            "contact_mic": 128 * (1 + int(round(48000 * mic)) // 512)}
-    return sum(size[p] for p in modality_parts(modality))
+from mrbench.time_estimate import feature_width
 
 
 def grid_trainings(profile: str) -> list[dict]:
@@ -48,7 +42,7 @@ def _grid_trainings(profile: str) -> tuple[dict, ...]:
             cap = cfg.protocol.max_folds or (cfg.profile.max_folds or {}).get(cfg.protocol.name)
             pct = float(cfg.labeled_pct)
             jobs.append(dict(table=table, model=point.model_name, name=run_name(cfg, point.model_name), folds=min(n_folds, cap or n_folds),
-                             n_features=_n_features(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds)),
+                             n_features=feature_width(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds)),
                              n_train=n_train, n_test=n_test, n_labeled=min(n_train, 6 * int(10 * pct)),
                              epochs=int(cfg.model.get("epochs", 100) or 100)))
     return tuple(jobs)

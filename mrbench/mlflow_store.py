@@ -172,16 +172,25 @@ class MlflowStore:
     def finished_keys(self, keys: list[str]) -> set[str]:
         return set(self.finished_runs(keys))
 
-    def seconds_per_fold(self, tags: dict[str, str]) -> tuple[float, int] | None:
-        """(mean seconds per fold, runs it is from) over finished runs with these tag values,
-        for a first estimate of a grid point's time; None when there are none yet."""
+    def finished_fold_times(self, tags: dict[str, str], max_runs: int = 200) -> list:
+        """`time_estimate.FinishedRun`s (seconds per fold, feature width, labels) of finished runs
+        with these tag values, for a first estimate of a grid point's time."""
+        from mrbench.time_estimate import FinishedRun, feature_width
+
         where = " and ".join(f"tags.`{k}` = '{v}'" for k, v in tags.items())
         runs = tracking.client().search_runs(
             [self.experiment_id], filter_string=f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and "
-            f"attributes.status = 'FINISHED' and {where}", run_view_type=ViewType.ACTIVE_ONLY, max_results=20)
-        per_fold = [r.data.metrics["fit_time_mean"] + r.data.metrics.get("predict_time_mean", 0.0) for r in runs
-                    if "fit_time_mean" in r.data.metrics]
-        return (sum(per_fold) / len(per_fold), len(per_fold)) if per_fold else None
+            f"attributes.status = 'FINISHED' and {where}", run_view_type=ViewType.ACTIVE_ONLY, max_results=max_runs)
+        found = []
+        for r in runs:
+            m, p = r.data.metrics, r.data.params
+            try:
+                width = feature_width(p["modality"], float(p["ft_seconds"]), float(p["mic_seconds"]))
+                labels = f"{p['labeled_pct']}|{p.get('unlabeled_per_class', 'None')}"
+                found.append(FinishedRun(m["fit_time_mean"] + m.get("predict_time_mean", 0.0), width, labels))
+            except (KeyError, ValueError):  # a run from before these params: no estimate from it
+                continue
+        return found
 
     # -- the claim ---------------------------------------------------------------------
     def claim(self, key, name, tags, params, force=False):

@@ -19,7 +19,7 @@ import numpy as np
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from mrbench import fingerprints, provenance, run_artifacts, tracking
+from mrbench import fingerprints, provenance, run_artifacts, time_estimate, tracking
 from mrbench.code_keys import code_key
 from mrbench.config import ConfigError, validate
 from mrbench.cpu import bf16_path, cpu_summary
@@ -225,19 +225,18 @@ def _data_words(cfg: DictConfig) -> str:
     return f"files in {cfg.data.root}"
 
 
-def _plan(cfg: DictConfig, model_name: str, n_folds: int, store) -> str:
+def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: int, store) -> str:
     """What is about to run, and how long it should take (from earlier runs in the store)."""
-    what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name}, "
-            f"{cfg.protocol.name}")
+    what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name} "
+            f"({width:,} features), {cfg.protocol.name}")
+    labels = f"{tracking.flatten({'x': cfg.labeled_pct})['x']}|{cfg.unlabeled_per_class}"
     try:
-        seen = store.seconds_per_fold({"model": model_name, "modality": cfg.modality.name,
-                                       "protocol": cfg.protocol.name, "profile": cfg.profile.name})
+        runs = store.finished_fold_times({"model": model_name, "protocol": cfg.protocol.name,
+                                          "profile": cfg.profile.name})
+        guess = time_estimate.estimate(runs, width, labels, n_folds, workers)
     except Exception:  # an estimate is a nicety; never a reason to stop
-        seen = None
-    if not seen:
-        return f"{what}; no estimate yet (no finished run of this model, modality and profile in the store)"
-    per_fold, n = seen
-    return f"{what}; estimated {per_fold * n_folds / 60:.1f} min (from {n} finished run(s) in the store)"
+        guess = None
+    return f"{what}; {time_estimate.describe(guess, workers)}"
 
 
 def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, progress_stream) -> list:
@@ -245,7 +244,7 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
     make_estimator = functools.partial(build_estimator, OmegaConf.to_container(cfg.model, resolve=True))
     batch = batching_applies(probe, cfg.batch_folds, cfg.device, folds)
     jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(folds))
-    _say(progress_stream, _plan(cfg, model_name, len(folds), store))
+    _say(progress_stream, _plan(cfg, model_name, len(folds), X.shape[1], jobs, store))
     progress = Progress(claim.name, len(folds), stream=progress_stream)
     progress.start()
     records = []

@@ -7,7 +7,7 @@ from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
 import spy_models
-from mrbench import provenance, runner, tracking
+from mrbench import provenance, runner, time_estimate, tracking
 from mrbench.config import ConfigError
 
 
@@ -298,9 +298,18 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     assert "loading data: simulated" in first and "loaded 72 touches" in first
     assert "profile smoke: 2 fold(s) of svm" in first and "no estimate yet" in first
     assert first.index("loading data") < first.index("profile smoke") < first.index("fold 1/2 accuracy")
-    out = io.StringIO()
+    width = int(first.split(" features), ")[0].rsplit("(", 1)[1].replace(",", ""))
+    assert width == time_estimate.feature_width("force_temperature", 4.0, 0.2)
+    out = io.StringIO()  # other labels: the finished run says nothing about this one's time
     runner.run(make_cfg("model=svm", "labeled_pct=4"), model_name="svm", progress_stream=out)
-    assert "estimated" in out.getvalue() and "from 1 finished run(s) in the store" in out.getvalue()
+    assert "no estimate yet" in out.getvalue()
+    out = io.StringIO()  # same labels, another seed: the same width, taken as it is
+    runner.run(make_cfg("model=svm", "labeled_pct=50", "seed=1"), model_name="svm", progress_stream=out)
+    assert "from 1 finished run(s) in the store" in out.getvalue() and "scaled" not in out.getvalue()
+    out = io.StringIO()  # same labels, another modality set: the nearest width, scaled
+    runner.run(make_cfg("model=svm", "labeled_pct=50", "modality=force"), model_name="svm", progress_stream=out)
+    assert "(800 features)" in out.getvalue()
+    assert "from 2 finished run(s) in the store at 1,200 features, scaled by width" in out.getvalue()
 
 
 @pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),

@@ -1,0 +1,51 @@
+"""The first time estimate: feature widths computed without data, siblings scaled by width."""
+from __future__ import annotations
+
+import pytest
+
+from mrbench.data.simulator import simulate
+from mrbench.data.windows import cut_windows
+from mrbench.features import MODALITIES, features
+from mrbench.time_estimate import Estimate, FinishedRun, describe, estimate, feature_width
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return simulate(objects_per_material=1, touches_per_object=2, seed=0)
+
+
+@pytest.mark.parametrize("ft, mic", [(4.0, 0.2), (0.5, 1.0), (0.1, 0.05), (3.0, 0.7)])
+def test_width_is_the_feature_matrix_width(raw, ft, mic):
+    w = cut_windows(raw, ft, mic)
+    for modality in MODALITIES:
+        assert feature_width(modality, ft, mic) == features(w, modality).shape[1], modality
+
+
+def test_same_width_is_taken_as_it_is_and_averaged():
+    runs = [FinishedRun(60.0, 1200, "4|None"), FinishedRun(120.0, 1200, "4|None"), FinishedRun(10.0, 3632, "4|None")]
+    assert estimate(runs, 1200, "4|None", n_folds=3) == Estimate(4.5, 2, None)
+
+
+def test_other_widths_scale_from_the_nearest():
+    runs = [FinishedRun(60.0, 1200, "8|None"), FinishedRun(600.0, 12032, "8|None")]
+    e = estimate(runs, 3632, "8|None", n_folds=3)
+    assert e.from_width == 1200 and e.n_runs == 1 and e.minutes == pytest.approx(3 * 60 * 3632 / 1200 / 60)
+
+
+def test_other_labels_give_no_estimate():
+    assert estimate([FinishedRun(60.0, 1200, "100|None")], 1200, "4|None", n_folds=3) is None
+    assert estimate([FinishedRun(60.0, 1200, "4|0")], 1200, "4|960", n_folds=3) is None
+
+
+@pytest.mark.parametrize("folds, workers, rounds", [(3, 1, 3), (3, 2, 2), (6, 2, 3), (2, 8, 1)])
+def test_fold_workers_run_folds_in_rounds(folds, workers, rounds):
+    e = estimate([FinishedRun(60.0, 1200, "4|None")], 1200, "4|None", n_folds=folds, workers=workers)
+    assert e.minutes == pytest.approx(rounds)
+
+
+def test_description_names_its_source():
+    assert describe(None, 1).startswith("no estimate yet")
+    assert describe(Estimate(58.04, 1, 1200), 2) == ("estimated 58.0 min (from 1 finished run(s) in the store "
+                                                     "at 1,200 features, scaled by width; 2 fold workers)")
+    assert describe(Estimate(3.0, 2, None), 1) == "estimated 3.0 min (from 2 finished run(s) in the store)"
+    assert describe(Estimate(0.25, 1, None), 1) == "estimated 15 s (from 1 finished run(s) in the store)"
