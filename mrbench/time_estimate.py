@@ -1,18 +1,20 @@
 """A grid point's first time estimate, before its first epoch, from finished runs in the store.
 
-A new cell rarely has a finished twin (table 1 alone has 49 cells), but it usually has a sibling
-of the same model, protocol, profile and labels at another feature width. A network's step is
-dominated by its first layer, so its time grows about linearly with the width (the convergence
-study's GAN: 4.2 s per epoch at 1,200 features, 13-15 s at 3,632, 41.7 s at 12,032 on one AMD
-EPYC), and the estimate scales the nearest sibling's per-fold time by the width ratio. It is a
-rough first figure: the epoch ETA replaces it after one epoch.
+A new cell rarely has a finished twin (table 1 alone has 49 cells), but it usually has siblings
+of the same model, protocol, profile and labels at other feature widths. Time per fold grows with
+the width, but not in proportion (the layers after the first cost the same at every width), so the
+estimate interpolates between the siblings' widths, scales in proportion only above the widest
+(an upper bound: the fixed part is not scaled away) and takes the narrowest's time as it is below
+it (also an upper bound). It is a rough first figure: the epoch ETA replaces it after one epoch.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from math import ceil
 
-# Feature width of each modality part for a window of `s` seconds (force: 2 axes at 100 Hz,
+import numpy as np
+
+# Feature width of each modality part for windows of ft and mic seconds (force: 2 axes at 100 Hz,
 # temperature: 100 Hz, microphone: a 128-band mel spectrogram, hop 512 at 48 kHz).
 _PART_WIDTH = {
     "force": lambda ft, mic: 2 * round(100 * ft),
@@ -40,21 +42,34 @@ class FinishedRun:
 class Estimate:
     minutes: float
     n_runs: int
-    from_width: int | None  # None: runs of the same width, no scaling
+    how: str = ""  # "" for runs of the same width, else how their times were carried over
+
+
+def _seconds_at(width: int, by_width: dict[int, float]) -> tuple[float, str]:
+    """Per-fold seconds at `width` from the mean seconds at the known widths, and how."""
+    known = sorted(by_width)
+    if width in by_width:
+        return by_width[width], ""
+    if width > known[-1]:
+        return by_width[known[-1]] * width / known[-1], f"scaled by width from {known[-1]:,} features"
+    if width < known[0]:
+        return by_width[known[0]], f"at most: the time at {known[0]:,} features"
+    hi = next(w for w in known if w > width)
+    lo = max(w for w in known if w < width)
+    s = float(np.interp(width, [lo, hi], [by_width[lo], by_width[hi]]))
+    return s, f"interpolated between {lo:,} and {hi:,} features"
 
 
 def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1) -> Estimate | None:
-    """Minutes for `n_folds` folds on `workers` fold workers, from the runs with the same labels:
-    those of the same width if any, else those of the nearest width, scaled by the width ratio.
-    None when no run has the same labels."""
+    """Minutes for `n_folds` folds in rounds of `workers` fold workers, from the runs with the same
+    labels carried over to `width` (see the module docstring). None when no run has those labels."""
     same = [r for r in runs if r.labels == labels]
     if not same:
         return None
-    nearest = min({r.width for r in same}, key=lambda w: (abs(w - width), w))
-    used = [r for r in same if r.width == nearest]
-    per_fold = sum(r.seconds_per_fold for r in used) / len(used) * width / nearest
+    by_width = {w: float(np.mean([r.seconds_per_fold for r in same if r.width == w])) for w in {r.width for r in same}}
+    per_fold, how = _seconds_at(width, by_width)
     rounds = ceil(n_folds / max(1, min(workers, n_folds)))
-    return Estimate(per_fold * rounds / 60, len(used), None if nearest == width else nearest)
+    return Estimate(per_fold * rounds / 60, len(same), how)
 
 
 def describe(e: Estimate | None, workers: int) -> str:
@@ -62,9 +77,7 @@ def describe(e: Estimate | None, workers: int) -> str:
     under a minute."""
     if e is None:
         return "no estimate yet (no finished run of this model, protocol, profile and labels in the store)"
-    source = f"{e.n_runs} finished run(s) in the store"
-    if e.from_width is not None:
-        source += f" at {e.from_width:,} features, scaled by width"
+    source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
     if workers > 1:
         source += f"; {workers} fold workers"
     amount = f"{e.minutes:.1f} min" if e.minutes >= 1 else f"{e.minutes * 60:.0f} s"

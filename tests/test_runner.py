@@ -306,10 +306,10 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     out = io.StringIO()  # same labels, another seed: the same width, taken as it is
     runner.run(make_cfg("model=svm", "labeled_pct=50", "seed=1"), model_name="svm", progress_stream=out)
     assert "from 1 finished run(s) in the store" in out.getvalue() and "scaled" not in out.getvalue()
-    out = io.StringIO()  # same labels, another modality set: the nearest width, scaled
+    out = io.StringIO()  # same labels, a narrower modality set: the narrowest width's time, as a bound
     runner.run(make_cfg("model=svm", "labeled_pct=50", "modality=force"), model_name="svm", progress_stream=out)
     assert "(800 features)" in out.getvalue()
-    assert "from 2 finished run(s) in the store at 1,200 features, scaled by width" in out.getvalue()
+    assert "from 2 finished run(s) in the store, at most: the time at 1,200 features" in out.getvalue()
 
 
 @pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),

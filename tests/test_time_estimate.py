@@ -22,14 +22,24 @@ def test_width_is_the_feature_matrix_width(raw, ft, mic):
 
 
 def test_same_width_is_taken_as_it_is_and_averaged():
-    runs = [FinishedRun(60.0, 1200, "4|None"), FinishedRun(120.0, 1200, "4|None"), FinishedRun(10.0, 3632, "4|None")]
-    assert estimate(runs, 1200, "4|None", n_folds=3) == Estimate(4.5, 2, None)
+    runs = [FinishedRun(60.0, 1200, "4|None"), FinishedRun(120.0, 1200, "4|None"), FinishedRun(10.0, 150, "100|None")]
+    assert estimate(runs, 1200, "4|None", n_folds=3) == Estimate(4.5, 2, "")
 
 
-def test_other_widths_scale_from_the_nearest():
-    runs = [FinishedRun(60.0, 1200, "8|None"), FinishedRun(600.0, 12032, "8|None")]
-    e = estimate(runs, 3632, "8|None", n_folds=3)
-    assert e.from_width == 1200 and e.n_runs == 1 and e.minutes == pytest.approx(3 * 60 * 3632 / 1200 / 60)
+def test_between_widths_interpolates():
+    runs = [FinishedRun(60.0, 150, "100|None"), FinishedRun(300.0, 3632, "100|None")]
+    e = estimate(runs, 1200, "100|None", n_folds=1)
+    assert e.how == "interpolated between 150 and 3,632 features"
+    assert e.minutes == pytest.approx((60 + 240 * (1200 - 150) / (3632 - 150)) / 60)
+
+
+def test_beyond_the_widest_scales_in_proportion_and_below_the_narrowest_does_not_shrink():
+    runs = [FinishedRun(60.0, 1200, "8|None"), FinishedRun(600.0, 3632, "8|None")]
+    above = estimate(runs, 12032, "8|None", n_folds=3)
+    assert above.how == "scaled by width from 3,632 features" and above.n_runs == 2
+    assert above.minutes == pytest.approx(3 * 600 * 12032 / 3632 / 60)
+    below = estimate(runs, 150, "8|None", n_folds=3)
+    assert below.how == "at most: the time at 1,200 features" and below.minutes == pytest.approx(3)
 
 
 def test_other_labels_give_no_estimate():
@@ -45,7 +55,7 @@ def test_fold_workers_run_folds_in_rounds(folds, workers, rounds):
 
 def test_description_names_its_source():
     assert describe(None, 1).startswith("no estimate yet")
-    assert describe(Estimate(58.04, 1, 1200), 2) == ("estimated 58.0 min (from 1 finished run(s) in the store "
-                                                     "at 1,200 features, scaled by width; 2 fold workers)")
-    assert describe(Estimate(3.0, 2, None), 1) == "estimated 3.0 min (from 2 finished run(s) in the store)"
-    assert describe(Estimate(0.25, 1, None), 1) == "estimated 15 s (from 1 finished run(s) in the store)"
+    assert describe(Estimate(58.04, 1, "scaled by width from 1,200 features"), 2) == (
+        "estimated 58.0 min (from 1 finished run(s) in the store, scaled by width from 1,200 features; 2 fold workers)")
+    assert describe(Estimate(3.0, 2), 1) == "estimated 3.0 min (from 2 finished run(s) in the store)"
+    assert describe(Estimate(0.25, 1), 1) == "estimated 15 s (from 1 finished run(s) in the store)"
