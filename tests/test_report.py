@@ -420,7 +420,7 @@ def test_verdicts_name_their_numbers(report):
     assert (m["ci95_low"] >= 0).all() and (m["ci95_high"] <= 100).all()
     md = paths.markdown.read_text()
     assert "## Verdicts" in md and "it says nothing about the paper's real recordings" in md
-    assert "Why inconclusive" in md and "logit scale" in md
+    assert "Why inconclusive" in md and "arcsine-square-root scale" in md
     assert md.count("Pipeline check, not a result") == 6  # under every table
 
 

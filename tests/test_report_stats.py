@@ -7,7 +7,7 @@ import pytest
 from scipy import stats as sps
 
 from mrbench.report.paper import layouts, load_paper, modality_label, value_key
-from mrbench.report.stats import corrected_ci, corrected_ttest, paired_test, sign_flip_test, split_ratio
+from mrbench.report.stats import bounded_ci, corrected_ci, corrected_ttest, paired_test, sign_flip_test, split_ratio
 from mrbench.report.verdicts import verdicts
 
 
@@ -71,6 +71,25 @@ def test_sign_flip_exact_and_monte_carlo():
     assert sign_flip_test(a - b) == sign_flip_test(a - b)  # seeded: same answer every time
     with pytest.raises(ValueError, match="same folds"):
         paired_test(a, b[:5], "loo")
+
+
+@pytest.mark.parametrize("folds", [[0.05, 0.99], [0.0, 1.0], [0.2, 0.3, 0.25], [0.6, 0.9, 0.7, 0.8, 0.75, 0.65]])
+def test_bounded_interval_stays_in_0_1_and_holds_the_mean(folds):
+    lo, hi = bounded_ci(folds, 1200, 0.2)
+    assert 0.0 <= lo <= np.mean(folds) <= hi <= 1.0
+
+
+def test_bounded_interval_near_100_percent_stays_near_it():
+    """Folds of 99.7, 100.0 and 99.3 % (1,200 rows each): the logit scale gave 73.5-100 %."""
+    lo, hi = bounded_ci([1196 / 1200, 1.0, 1192 / 1200], 1200, 0.2)
+    assert 0.95 < lo < 1196 / 1200 and hi == 1.0
+
+
+def test_bounded_interval_of_identical_folds_is_the_binomial_error():
+    lo, hi = bounded_ci([0.9, 0.9, 0.9], 1200, 0.2)
+    wider = bounded_ci([0.9, 0.9, 0.9], 120, 0.2)
+    assert 0.8 < lo < 0.9 < hi < 0.95 and wider[0] < lo and wider[1] > hi
+    assert bounded_ci([1.0, 1.0, 1.0], 1200, 0.2)[1] == 1.0 and 0.99 < bounded_ci([1.0, 1.0, 1.0], 1200, 0.2)[0] < 1
 
 
 def test_corrected_interval_is_wider_than_the_naive_one():

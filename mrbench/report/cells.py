@@ -25,7 +25,7 @@ RESULT_COLUMNS = [
     "paper", "difference", "data_source", "profile", "run_id",
 ]
 EXTRA_COLUMNS = ["paper_row", "runs_found", "seed", "epochs", "labeled_per_material", "data_fingerprint", "git_commit"]
-CI_METHOD = ("95 % intervals: Nadeau-Bengio corrected t on the logit scale of the folds' accuracies, mapped back "
+CI_METHOD = ("95 % intervals: Nadeau-Bengio corrected t on the arcsine-square-root scale of the folds' accuracies, mapped back "
              "(bounded to 0-100 %, wide when there are few folds)")
 
 

@@ -56,31 +56,25 @@ def bounded_ci(accuracies, n_test: float, ratio: float, level: float = 0.95) -> 
 
     A t-interval on the accuracies themselves is symmetric and unbounded: on 2 folds
     (t = 12.7) it ran from -217 % to 284 %. Here the same Nadeau-Bengio corrected t is applied
-    on the logit scale, centred at the logit of the mean accuracy, its spread the fold-to-fold
-    variance of the folds' empirical logits log((k + 0.5) / (n - k + 0.5)) (n test rows, k
-    correct), and mapped back: bounded by construction, asymmetric near 0 and 1, and as wide
-    as few folds deserve. When every fold scores the same the spread is the binomial error of
-    the pooled test rows; a mean of exactly 0 or 1 gets the Wilson score interval of those rows.
+    on the arcsine-square-root scale, asin(sqrt(p)), the variance-stabilising scale of a binomial
+    proportion (one fold of n test rows has variance 1 / (4 n) there at every accuracy), centred at
+    the mean accuracy's transform, its spread the folds' variance on that scale, and mapped back:
+    bounded by construction and finite at 0 and 1. (The logit scale used before blew up near 100 %:
+    folds of 99.7, 100.0 and 99.3 % gave 73.5-100 %, a 1,200-row fold at 100 % sitting ~2 logits
+    above one at 99.7 %.) When every fold scores the same, the spread is the binomial 1 / (4 n).
     """
     x = np.asarray(accuracies, dtype=float)
     k = len(x)
     if k < 2:
         return (np.nan, np.nan)
-    m, n = float(x.mean()), float(n_test)
-    z = stats.norm.ppf(0.5 + level / 2)
-    if m <= 0 or m >= 1:
-        total = n * k
-        centre = (m + z * z / (2 * total)) / (1 + z * z / total)
-        half = z / (1 + z * z / total) * np.sqrt(m * (1 - m) / total + z * z / (4 * total * total))
-        return (max(0.0, centre - half), min(1.0, centre + half))
-    correct = np.clip(np.round(x * n), 0, n)
-    logits = np.log((correct + 0.5) / (n - correct + 0.5))
-    var = logits.var(ddof=1)
+    scaled = np.arcsin(np.sqrt(np.clip(x, 0.0, 1.0)))
+    var = scaled.var(ddof=1)
     if var == 0:
-        var = k / (n * k * m * (1 - m))  # binomial variance of the pooled logit, scaled back to one fold
+        var = 1.0 / (4.0 * float(n_test))
     half = stats.t.ppf(0.5 + level / 2, k - 1) * np.sqrt((1.0 / k + ratio) * var)
-    centre = np.log(m / (1 - m))
-    return (float(1 / (1 + np.exp(-(centre - half)))), float(1 / (1 + np.exp(-(centre + half)))))
+    centre = np.arcsin(np.sqrt(np.clip(x.mean(), 0.0, 1.0)))
+    lo, hi = np.clip([centre - half, centre + half], 0.0, np.pi / 2)
+    return (float(np.sin(lo) ** 2), float(np.sin(hi) ** 2))
 
 
 def corrected_ttest(diffs, ratio: float) -> tuple[float, float]:
