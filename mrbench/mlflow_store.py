@@ -175,22 +175,14 @@ class MlflowStore:
     def finished_fold_times(self, tags: dict[str, str], max_runs: int = 200) -> list:
         """`time_estimate.FinishedRun`s (seconds per fold, feature width, labels) of finished runs
         with these tag values, for a first estimate of a grid point's time."""
-        from mrbench.time_estimate import FinishedRun, feature_width
+        from mrbench.time_estimate import from_run
 
         where = " and ".join(f"tags.`{k}` = '{v}'" for k, v in tags.items())
         runs = tracking.client().search_runs(
             [self.experiment_id], filter_string=f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and "
             f"attributes.status = 'FINISHED' and {where}", run_view_type=ViewType.ACTIVE_ONLY, max_results=max_runs)
-        found = []
-        for r in runs:
-            m, p = r.data.metrics, r.data.params
-            try:
-                width = feature_width(p["modality"], float(p["ft_seconds"]), float(p["mic_seconds"]))
-                labels = f"{p['labeled_pct']}|{p.get('unlabeled_per_class', 'None')}"
-                found.append(FinishedRun(m["fit_time_mean"] + m.get("predict_time_mean", 0.0), width, labels))
-            except (KeyError, ValueError):  # a run from before these params: no estimate from it
-                continue
-        return found
+        found = (from_run(r.data.metrics, r.data.params) for r in runs)
+        return [f for f in found if f is not None]  # runs from before these params give none
 
     # -- the claim ---------------------------------------------------------------------
     def claim(self, key, name, tags, params, force=False):

@@ -229,7 +229,8 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     """What is about to run, and how long it should take (from earlier runs in the store)."""
     what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name} "
             f"({width:,} features), {cfg.protocol.name}")
-    labels = f"{tracking.flatten({'x': cfg.labeled_pct})['x']}|{cfg.unlabeled_per_class}"
+    labels = time_estimate.labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct,
+                                                       "unlabeled_per_class": cfg.unlabeled_per_class}))
     try:
         runs = store.finished_fold_times({"model": model_name, "protocol": cfg.protocol.name,
                                           "profile": cfg.profile.name})

@@ -9,25 +9,29 @@ it (also an upper bound). It is a rough first figure: the epoch ETA replaces it 
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from math import ceil
 
 import numpy as np
 
-# Feature width of each modality part for windows of ft and mic seconds (force: 2 axes at 100 Hz,
-# temperature: 100 Hz, microphone: a 128-band mel spectrogram, hop 512 at 48 kHz).
-_PART_WIDTH = {
-    "force": lambda ft, mic: 2 * round(100 * ft),
-    "temperature": lambda ft, mic: round(100 * ft),
-    "contact_mic": lambda ft, mic: 128 * (1 + int(round(48000 * mic)) // 512),
-}
-
 
 def feature_width(modality: str, ft_seconds: float = 4.0, mic_seconds: float = 0.2) -> int:
-    """Columns of the feature matrix of `modality` (e.g. force_temperature at 4 s: 1,200)."""
-    from mrbench.features import modality_parts
+    """Columns of the feature matrix of `modality` (e.g. force_temperature at 4 s: 1,200), from the
+    window and mel settings the features are cut with, without data."""
+    from mrbench.data.windows import FT_HZ, MIC_HZ, n_points
+    from mrbench.features import MEL, modality_parts
 
-    return sum(_PART_WIDTH[p](ft_seconds, mic_seconds) for p in modality_parts(modality))
+    n_ft = n_points(ft_seconds, FT_HZ)
+    width = {"force": 2 * n_ft, "temperature": n_ft,  # force: two axes
+             "contact_mic": MEL["n_mels"] * (1 + n_points(mic_seconds, MIC_HZ) // MEL["hop_length"])}  # centred frames
+    return sum(width[p] for p in modality_parts(modality))
+
+
+def labels_of(params: dict[str, str]) -> str:
+    """A run's labels as the estimate matches them: labeled fraction and unlabeled pool as
+    `tracking.flatten` writes them into params, e.g. "4|None"."""
+    return f"{params['labeled_pct']}|{params.get('unlabeled_per_class', 'None')}"
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,15 @@ class Estimate:
     how: str = ""  # "" for runs of the same width, else how their times were carried over
 
 
+def from_run(metrics: dict[str, float], params: dict[str, str]) -> FinishedRun | None:
+    """One finished run's `FinishedRun`; None for a run without the metrics or params it needs."""
+    try:
+        width = feature_width(params["modality"], float(params["ft_seconds"]), float(params["mic_seconds"]))
+        return FinishedRun(metrics["fit_time_mean"] + metrics.get("predict_time_mean", 0.0), width, labels_of(params))
+    except (KeyError, ValueError):
+        return None
+
+
 def _seconds_at(width: int, by_width: dict[int, float]) -> tuple[float, str]:
     """Per-fold seconds at `width` from the mean seconds at the known widths, and how."""
     known = sorted(by_width)
@@ -54,10 +67,9 @@ def _seconds_at(width: int, by_width: dict[int, float]) -> tuple[float, str]:
         return by_width[known[-1]] * width / known[-1], f"scaled by width from {known[-1]:,} features"
     if width < known[0]:
         return by_width[known[0]], f"at most: the time at {known[0]:,} features"
-    hi = next(w for w in known if w > width)
-    lo = max(w for w in known if w < width)
-    s = float(np.interp(width, [lo, hi], [by_width[lo], by_width[hi]]))
-    return s, f"interpolated between {lo:,} and {hi:,} features"
+    i = bisect.bisect(known, width)
+    s = float(np.interp(width, known, [by_width[w] for w in known]))
+    return s, f"interpolated between {known[i - 1]:,} and {known[i]:,} features"
 
 
 def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1) -> Estimate | None:
