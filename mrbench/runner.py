@@ -26,7 +26,8 @@ from mrbench.cpu import bf16_path, cpu_summary
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
 from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
-from mrbench.results_store import Busy, Finished
+from mrbench.interrupts import held_interrupts
+from mrbench.results_store import Busy, Claim, Finished
 
 # Config keys that do not change a result: they are left out of the cache key.
 _NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs",
@@ -347,24 +348,28 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
     params = tracking.flatten(OmegaConf.to_container(cfg, resolve=True))
     params.update({"model": model_name, "modality": cfg.modality.name, "protocol": cfg.protocol.name,
                    "n_folds": str(len(folds))})
-    claim = store.claim(key, name, _tags(cfg, model_name, key, windows, groups, y), params, bool(cfg.force))
-    if isinstance(claim, (Finished, Busy)):
-        return _skipped(claim, cfg, store, key)
-
-    records = []
+    claim, records, finished = None, [], False
     try:  # from the claim on, any way out records the point: finished, failed or killed
+        with held_interrupts():  # a Ctrl-C here would leave a half-made claim nobody closes
+            claim = store.claim(key, name, _tags(cfg, model_name, key, windows, groups, y), params, bool(cfg.force))
+        if isinstance(claim, (Finished, Busy)):
+            return _skipped(claim, cfg, store, key)
         records = _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, progress_stream)
         accs = [r.accuracy for r in records]
         wall = time.perf_counter() - t0
         metrics = {"accuracy_mean": float(np.mean(accs)), "accuracy_std": float(np.std(accs)),
                    "n_folds": len(accs), "fit_time_mean": float(np.mean([r.fit_time for r in records])),
                    "predict_time_mean": float(np.mean([r.predict_time for r in records])), "wall_time": wall}
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, held_interrupts():  # never a stored result turned KILLED
             store.finish(claim, metrics, run_artifacts.write(Path(tmp), cfg, name, records, y, groups))
+            finished = True  # set before a held Ctrl-C is delivered
     except KeyboardInterrupt:
-        store.kill(claim, "interrupted (SIGINT) before it finished; rerun")
+        if isinstance(claim, Claim) and not finished:
+            store.kill(claim, "interrupted (SIGINT) before it finished; rerun")
         raise
     except Exception as exc:  # recorded, then re-raised for the caller to decide
+        if not isinstance(claim, Claim):
+            raise  # the store refused the claim: nothing of this point was recorded
         reason = f"{type(exc).__name__}: {exc}"
         store.fail(claim, reason)
         done = getattr(exc, "mrbench_records", records)
