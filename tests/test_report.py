@@ -23,6 +23,7 @@ from mlflow.tracking import MlflowClient
 
 from omegaconf import OmegaConf
 
+import mrbench
 from mrbench import run_artifacts, tracking
 from mrbench.evaluation import FoldRecord
 from mrbench.mlflow_store import MlflowStore
@@ -322,6 +323,34 @@ def test_paired_tests_are_marked(report):
     row = [r for r in _md_table(paths.markdown.read_text(), 2)[0] if r[0] == "SVM" and r[1] == "force + temperature"]
     assert re.match(r"^[\d.]+ ± [\d.]+ \(n=6\)\\\*<br>", row[0][2])  # Markdown-escaped *
     assert "Nadeau-Bengio" in paths.markdown.read_text() and "sign-flip" in paths.markdown.read_text()
+
+
+def test_each_margin_stands_beside_the_papers(report):
+    paths, facts, res = report
+    comp = pd.read_csv(paths.comparisons)
+    paper = pd.read_csv(Path(mrbench.__file__).parent / "paper" / "tables.csv", dtype={"value": str})
+
+    def published(table, model, protocol, value):
+        row = paper[(paper["table"] == table) & (paper["model"] == model) & (paper["protocol"] == protocol)
+                    & (paper["modality"] == "force_temperature") & (paper["value"] == value)]
+        return float(row["accuracy"].iloc[0])
+
+    for protocol, gan_table, base_table in (("kfold6", 1, 2), ("loo", 3, 4)):
+        for baseline in ("svm", "mlp"):
+            r = comp[(comp["protocol"] == protocol) & (comp["baseline"] == baseline)
+                     & (comp["modality"] == "force_temperature") & (comp["labeled_pct"] == 1)].iloc[0]
+            expected = published(gan_table, "gan", protocol, "1") - published(base_table, baseline, protocol, "1")
+            assert r["paper_difference"] == pytest.approx(expected)
+    extra = comp[comp["baseline"] == "label_spreading"]
+    assert len(extra) and extra["paper_difference"].isna().all()  # the paper has no such row
+    md = paths.markdown.read_text()
+    assert re.search(r"p=[\d.e-]+, q=[\d.e-]+; paper [+-][\d.]+", md)
+    cell = res[(res["table"] == 2) & (res["model"] == "svm") & (res["modality"] == "force_temperature")
+               & (res["value"] == "1")].iloc[0]
+    assert cell["paper_reference_margin"] == pytest.approx(
+        published(1, "gan", "kfold6", "1") - published(2, "svm", "kfold6", "1"))
+    page = paths.index.read_text()
+    assert f"GAN minus this {cell['reference_margin']:+.1f} (paper {cell['paper_reference_margin']:+.1f})" in page
 
 
 def test_latex_one_booktabs_table_per_paper_table(report):

@@ -17,7 +17,7 @@ import pandas as pd
 from mrbench import provenance, tracking
 from mrbench.report import collect, figures, html
 from mrbench.report.cells import build_cells
-from mrbench.report.compare import annotate, compare
+from mrbench.report.compare import annotate, compare, with_paper_difference
 from mrbench.report.notes import pool_labeled_count, table_notes
 from mrbench.report.paper import layouts, load_paper, model_label, modality_short
 from mrbench.report.latex import document_latex
@@ -167,7 +167,7 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
         more = f" and {len(several) - 5} more" if len(several) > 5 else ""
         notes.append(f"{len(several)} cell(s) had several finished runs (e.g. rerun with force=true): {which}{more}; "
                      "the newest was used (its run id is in results.csv, `runs_found` counts them)")
-    comparisons = compare(runs, cells["run_id"].dropna(), folds, reference)
+    comparisons = with_paper_difference(compare(runs, cells["run_id"].dropna(), folds, reference), cells)
     cells = annotate(cells, comparisons)
     verdict = verdicts(cells, comparisons, runs, prof)
 

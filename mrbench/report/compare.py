@@ -22,6 +22,7 @@ CONDITION = ["protocol", "modality", "labeled_pct", "unlabeled_per_class", "ft_s
              "fingerprint"]
 COLUMNS = CONDITION + ["reference", "baseline", "n", "reference_mean", "baseline_mean", "difference", "test",
                        "statistic", "p", "q", "mark", "reference_run", "baseline_run"]
+PAPER_DIFFERENCE = "paper_difference"  # the same margin in the paper's tables, where it prints both cells
 
 
 def mark(p: float, diff: float) -> str:
@@ -64,10 +65,29 @@ def compare(runs: pd.DataFrame, run_ids, folds: Callable[[str], pd.Series], refe
                                    ignore_index=True)
 
 
+def with_paper_difference(comparisons: pd.DataFrame, cells: pd.DataFrame) -> pd.DataFrame:
+    """Add the paper's margin beside each measured one: the paper's value of the reference run's
+    cell minus that of the baseline run's cell (the GAN's rows and the baselines' sit in different
+    tables, e.g. 1 and 2; a run placed in several takes its lowest-numbered table's value)."""
+    placed = cells.dropna(subset=["run_id", "paper"]).sort_values("table", kind="stable")
+    paper = placed.drop_duplicates("run_id").set_index("run_id")["paper"]
+    out = comparisons.copy()
+    out[PAPER_DIFFERENCE] = [paper.get(a, np.nan) - paper.get(b, np.nan)
+                             for a, b in zip(out["reference_run"], out["baseline_run"])]
+    cols = list(COLUMNS)
+    cols.insert(cols.index("difference") + 1, PAPER_DIFFERENCE)
+    return out[cols]
+
+
 def annotate(cells: pd.DataFrame, comparisons: pd.DataFrame) -> pd.DataFrame:
-    """Add to each baseline cell its paired test against the reference: test, p, q, mark."""
-    c = comparisons.rename(columns={"baseline_run": "run_id", "p": "p_vs_reference", "q": "q_vs_reference"})
-    c = c[["run_id", "test", "p_vs_reference", "q_vs_reference", "mark"]].drop_duplicates("run_id")
+    """Add to each baseline cell its paired test against the reference (test, p, q, mark) and the
+    margin reference - this model, measured and in the paper."""
+    c = comparisons.rename(columns={"baseline_run": "run_id", "p": "p_vs_reference", "q": "q_vs_reference",
+                                    "difference": "reference_margin", PAPER_DIFFERENCE: "paper_reference_margin"})
+    if "paper_reference_margin" not in c:
+        c["paper_reference_margin"] = np.nan
+    c = c[["run_id", "test", "p_vs_reference", "q_vs_reference", "mark", "reference_margin",
+           "paper_reference_margin"]].drop_duplicates("run_id")
     out = cells.merge(c, on="run_id", how="left")
     for col in ("mark", "test"):
         out[col] = [v if isinstance(v, str) else "" for v in out[col]]

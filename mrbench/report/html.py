@@ -49,6 +49,10 @@ def _cell(c: pd.Series, base: str | None, experiment_id: str) -> dict:
     css = {BETTER: "gan-better", WORSE: "gan-worse"}.get(mark, "")
     p = c.get("p_vs_reference")
     test = f"{c.get('test', '')}: p = {p:.3g}, q = {c.get('q_vs_reference'):.3g}" if pd.notna(p) else ""
+    margin, paper_margin = c.get("reference_margin"), c.get("paper_reference_margin")
+    if test and pd.notna(margin):  # the tooltip of a baseline's cell: the margin, ours and the paper's
+        test += f"; GAN minus this {_signed(margin)}" + (f" (paper {_signed(paper_margin)})"
+                                                          if pd.notna(paper_margin) else "")
     return {
         "measured": measured, "mean": f"{c['mean']:.1f}" if measured else MISSING,
         "std": f"{c['std']:.1f}" if measured and pd.notna(c["std"]) else "", "n": int(c["n"]),

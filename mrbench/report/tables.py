@@ -127,8 +127,9 @@ def table_markdown(cells: pd.DataFrame, layout: Layout, meta: Meta, notes: list[
 def comparisons_markdown(comparisons: pd.DataFrame) -> str:
     lines = ["## Beyond the paper: the GAN against each other model on the same folds", "",
              legend(comparisons), "",
-             "Cells: GAN minus the other model, in accuracy points (mean over the shared folds), with p "
-             "and the Benjamini-Hochberg q over all comparisons below.", ""]
+             "Cells: GAN minus the other model, in accuracy points (mean over the shared folds), with p, "
+             "the Benjamini-Hochberg q over all comparisons below and, where the paper prints both cells, "
+             "the same margin in the paper.", ""]
     if comparisons.empty:
         return "\n".join(lines + ["No paired comparisons: no cell has the GAN and another model run on the same "
                                   "folds (same protocol, modality set, labeled fraction, seed and data).", ""])
@@ -148,7 +149,9 @@ def comparisons_markdown(comparisons: pd.DataFrame) -> str:
                     continue
                 r = by.loc[v]
                 mk = "\\*" if r["mark"] == BETTER else r["mark"]
-                tds.append(f"{_signed(r['difference'])}{mk} (n={r['n']})<br>p={r['p']:.3g}, q={r['q']:.3g}")
+                paper = r.get("paper_difference")
+                paper = f"; paper {_signed(paper)}" if pd.notna(paper) else ""
+                tds.append(f"{_signed(r['difference'])}{mk} (n={r['n']})<br>p={r['p']:.3g}, q={r['q']:.3g}{paper}")
             lines.append(f"| {modality_label(mod)} | {model_label(base)} | {setting} | " + " | ".join(tds) + " |")
         lines.append("")
     return "\n".join(lines)
@@ -208,7 +211,8 @@ def document_markdown(cells, comparisons, verdicts, layouts, meta: Meta, figures
 
 def results_frame(cells: pd.DataFrame) -> pd.DataFrame:
     """results.csv: one row per cell, the issue's columns first."""
-    extra = [c for c in EXTRA_COLUMNS + ["test", "p_vs_reference", "q_vs_reference", "mark"] if c in cells]
+    extra = [c for c in EXTRA_COLUMNS + ["test", "p_vs_reference", "q_vs_reference", "mark", "reference_margin",
+                                         "paper_reference_margin"] if c in cells]
     out = cells[RESULT_COLUMNS + extra].copy()
     out["run_id"] = out["run_id"].fillna("")
     out["seed"] = out["seed"].astype("Int64")
