@@ -16,8 +16,8 @@ import threading
 @contextlib.contextmanager
 def held_interrupts():
     """Delay SIGINT until the block ends (main thread only: signals are delivered there)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
+        yield  # no Python-level handler to put back (installed from C): leave SIGINT alone
         return
     pending: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
