@@ -194,3 +194,25 @@ def test_best_modality_and_window_claims_wait_for_the_cells_they_compare_against
     win = v[v["claim"].str.contains("short contact windows")].iloc[0]
     assert win["status"] == "not measured" and "force+temperature 4 s" in win["evidence"], win["evidence"]
     assert "microphone" not in win["evidence"].split(":")[-1]
+
+
+def test_best_modality_claim_read_at_one_fraction_says_what_that_fraction_shows():
+    """Only 1 % has every set: force+temperature behind another set there does not hold (4 %,
+    unread, is no evidence for it); ahead of all there, it holds."""
+    cells, comp, runs = _paper_cells()
+    t1 = cells["table"] == 1
+    cells.loc[t1 & cells["value"].isin(["2", "4"]), ["n", "mean"]] = [0, np.nan]
+    at1 = t1 & (cells["value"] == "1")
+    cells.loc[at1, "mean"] = 60.0
+    ft = at1 & (cells["modality"] == "force_temperature")
+    cells.loc[ft, "mean"] = 70.0
+    cells.loc[at1 & (cells["modality"] == "force_temperature_contact_mic"), "mean"] = 75.0
+    def best(c):
+        v = verdicts(c, comp, runs, "paper", thresholds={})
+        return v[v["claim"].str.contains("best modality")].iloc[0]
+
+    behind = best(cells)
+    assert behind["status"] == "does not hold", behind["evidence"]
+    assert "1 %: 70.0 vs best other force_temperature_contact_mic 75.0" in behind["evidence"]
+    cells.loc[ft, "mean"] = 80.0
+    assert best(cells)["status"] == "holds"

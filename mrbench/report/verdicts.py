@@ -20,7 +20,7 @@ How a claim is read, so a verdict can be argued with (TOLERANCE and the floors b
   matched (modality, labeled %) and by at least FAR_BELOW points on average (the paper: ~18);
 - force+temperature best at few labels: the best of the seven modality sets at 1 % and 2 %
   labeled and within TOLERANCE of the best at 4 % (the paper ties all three modalities there);
-  a fraction is read only once every set ran at it;
+  a fraction is read only once every set ran at it, and one not read counts neither way;
 - more unlabeled data helps: per modality set, accuracy rises from the smallest to the largest
   pool by at least POOL_GAIN points with Spearman's rho >= POOL_RHO over the pools;
 - short windows hurt force/temperature more than the microphone: at every window <= 0.5 s that
@@ -193,7 +193,7 @@ def _ft_best_few_labels(cells):
         return _row(claim, "not measured", "table 1 has no fraction of 1-4 % labeled with every modality set "
                     f"measured ({have or 'no cells'})")
     t = t[t["value"].isin(complete)]
-    parts, best_at, close_at_4 = [], [], True
+    parts, best_at, close_at_4 = [], [], None  # None: 4 % not read (not every set ran there)
     for value, g in t.groupby("value", sort=False):
         if FT not in set(g["modality"]):
             continue
@@ -205,7 +205,7 @@ def _ft_best_few_labels(cells):
         elif ft > rival["mean"]:
             best_at.append(value)
     lows = [v for v in ("1", "2") if v in set(t[t["modality"] == FT]["value"])]
-    status = ("holds" if lows and len(best_at) == len(lows) and close_at_4 else
+    status = ("holds" if lows and len(best_at) == len(lows) and close_at_4 is not False else
               "partly" if best_at or close_at_4 else "does not hold")
     p = cells[(cells["table"] == 1) & cells["value"].isin(["1", "2", "4"])]
     paper = "; ".join(f"{v} %: {p[(p['value'] == v) & (p['modality'] == FT)]['paper'].iloc[0]:.1f} vs "
