@@ -12,6 +12,14 @@ from mrbench.interrupts import held_interrupts
 from mrbench.mlflow_store import MlflowStore
 
 
+@pytest.fixture(autouse=True)
+def python_ctrl_c():
+    """Ctrl-C as a terminal's Python has it (KeyboardInterrupt): pytest-xdist's workers ignore SIGINT."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def _ctrl_c():
     os.kill(os.getpid(), signal.SIGINT)
 
