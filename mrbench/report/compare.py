@@ -84,8 +84,6 @@ def annotate(cells: pd.DataFrame, comparisons: pd.DataFrame) -> pd.DataFrame:
     margin reference - this model, measured and in the paper."""
     c = comparisons.rename(columns={"baseline_run": "run_id", "p": "p_vs_reference", "q": "q_vs_reference",
                                     "difference": "reference_margin", PAPER_DIFFERENCE: "paper_reference_margin"})
-    if "paper_reference_margin" not in c:
-        c["paper_reference_margin"] = np.nan
     c = c[["run_id", "test", "p_vs_reference", "q_vs_reference", "mark", "reference_margin",
            "paper_reference_margin"]].drop_duplicates("run_id")
     out = cells.merge(c, on="run_id", how="left")
