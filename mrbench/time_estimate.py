@@ -3,9 +3,12 @@
 A new cell rarely has a finished twin (table 1 alone has 49 cells), but it usually has siblings
 of the same model, protocol, profile and labels at other feature widths. Time per fold grows with
 the width, but not in proportion (the layers after the first cost the same at every width), so the
-estimate interpolates between the siblings' widths, scales in proportion only above the widest
-(an upper bound: the fixed part is not scaled away) and takes the narrowest's time as it is below
-it (also an upper bound). It is a rough first figure: the epoch ETA replaces it after one epoch.
+estimate first looks for runs at this very width with other labels and carries their time over by
+the ratio the two label sets show at a width both ran (the GAN's time barely moves with the labeled
+fraction, the MLP's grows in proportion to it: the ratio holds either). Failing that, it
+interpolates between the siblings' widths, scales in proportion only above the widest (an upper
+bound: the fixed part is not scaled away) and takes the narrowest's time as it is below it (also
+an upper bound). It is a rough first figure: the epoch ETA replaces it after one epoch.
 """
 from __future__ import annotations
 
@@ -72,16 +75,57 @@ def _seconds_at(width: int, by_width: dict[int, float]) -> tuple[float, str]:
     return s, f"interpolated between {known[i - 1]:,} and {known[i]:,} features"
 
 
+def _mean_by_width(runs: list[FinishedRun]) -> dict[int, float]:
+    return {w: float(np.mean([r.seconds_per_fold for r in runs if r.width == w])) for w in {r.width for r in runs}}
+
+
+def _label_words(labels: str) -> str:
+    """ "4|None" -> "4 % labeled"; "4|960" -> "4 % labeled with 960 unlabeled per class"."""
+    pct, pool = labels.split("|", 1)
+    return f"{pct} % labeled" + ("" if pool == "None" else f" with {pool} unlabeled per class")
+
+
+def _label_order(labels: str) -> tuple[float, str]:
+    pct, pool = labels.split("|", 1)
+    return float(pct), pool
+
+
+def _carried_over(runs: list[FinishedRun], width: int, labels: str,
+                  same: dict[int, float]) -> tuple[float, int, str] | None:
+    """Per-fold seconds at `width` from other label sets that ran it, each scaled by its ratio to
+    `labels` at the widths both ran; with the number of runs used and how. None if no set qualifies."""
+    guesses, used, names = [], 0, []
+    for other in sorted({r.labels for r in runs} - {labels}, key=_label_order):
+        theirs = [r for r in runs if r.labels == other]
+        by_width = _mean_by_width(theirs)
+        shared = sorted(set(by_width) & set(same))
+        if width not in by_width or not shared:
+            continue
+        ratio = float(np.mean([same[w] / by_width[w] for w in shared]))
+        guesses.append(by_width[width] * ratio)
+        used += sum(r.width in shared or r.width == width for r in theirs)
+        names.append(_label_words(other))
+    if not guesses:
+        return None
+    return (float(np.mean(guesses)), used,
+            f"carried over from {', '.join(names)} at {width:,} features by the ratio at the widths both ran")
+
+
 def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1) -> Estimate | None:
     """Minutes for `n_folds` folds in rounds of `workers` fold workers, from the runs with the same
     labels carried over to `width` (see the module docstring). None when no run has those labels."""
-    same = [r for r in runs if r.labels == labels]
-    if not same:
+    mine = [r for r in runs if r.labels == labels]
+    if not mine:
         return None
-    by_width = {w: float(np.mean([r.seconds_per_fold for r in same if r.width == w])) for w in {r.width for r in same}}
-    per_fold, how = _seconds_at(width, by_width)
+    same = _mean_by_width(mine)
+    carried = None if width in same else _carried_over(runs, width, labels, same)
+    if carried is not None:
+        per_fold, n_others, how = carried
+        n_runs = len(mine) + n_others
+    else:
+        (per_fold, how), n_runs = _seconds_at(width, same), len(mine)
     rounds = ceil(n_folds / max(1, min(workers, n_folds)))
-    return Estimate(per_fold * rounds / 60, len(same), how)
+    return Estimate(per_fold * rounds / 60, n_runs, how)
 
 
 def describe(e: Estimate | None, workers: int) -> str:

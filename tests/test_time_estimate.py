@@ -42,6 +42,33 @@ def test_beyond_the_widest_scales_in_proportion_and_below_the_narrowest_does_not
     assert below.how == "at most: the time at 1,200 features" and below.minutes == pytest.approx(3)
 
 
+@pytest.mark.parametrize("at_1, at_2", [(620.0, 600.0), (3.4, 5.9)])  # GAN-like: flat in the fraction; MLP-like: grows
+def test_a_width_run_only_at_other_labels_is_carried_over_by_their_ratio(at_1, at_2):
+    # All three modalities ran at 1 %; at 2 % only force+temperature has: the 2 % time at 3,632 is
+    # the 1 % time there times the 2 %/1 % ratio at 1,200, not 1,200's time scaled by width.
+    runs = [FinishedRun(at_1, 1200, "1|None"), FinishedRun(1166.0, 3632, "1|None"), FinishedRun(at_2, 1200, "2|None")]
+    e = estimate(runs, 3632, "2|None", n_folds=3)
+    assert e.minutes == pytest.approx(3 * 1166.0 * at_2 / at_1 / 60)
+    assert e.n_runs == 3
+    assert e.how == "carried over from 1 % labeled at 3,632 features by the ratio at the widths both ran"
+
+
+def test_several_other_label_sets_are_averaged_and_unlabeled_pools_named():
+    runs = [FinishedRun(100.0, 1200, "4|None"), FinishedRun(200.0, 1200, "4|0"), FinishedRun(800.0, 3632, "4|0"),
+            FinishedRun(50.0, 1200, "1|None"), FinishedRun(300.0, 3632, "1|None"),
+            FinishedRun(40.0, 1200, "100|None"), FinishedRun(120.0, 3632, "100|None")]
+    e = estimate(runs, 3632, "4|None", n_folds=1)
+    assert e.minutes == pytest.approx((800.0 * 100 / 200 + 300.0 * 100 / 50 + 120.0 * 100 / 40) / 3 / 60)
+    assert e.how.startswith("carried over from 1 % labeled, 4 % labeled with 0 unlabeled per class, 100 % labeled at 3,632")
+
+
+def test_other_labels_without_a_shared_width_leave_the_width_scaling():
+    runs = [FinishedRun(1166.0, 3632, "1|None"), FinishedRun(600.0, 1200, "2|None")]
+    assert estimate(runs, 3632, "2|None", n_folds=1).how == "scaled by width from 1,200 features"
+    runs = [FinishedRun(60.0, 1200, "2|None")]  # and a width the labels ran is never carried over
+    assert estimate(runs + [FinishedRun(999.0, 1200, "1|None")], 1200, "2|None", n_folds=1) == Estimate(1.0, 1, "")
+
+
 def test_other_labels_give_no_estimate():
     assert estimate([FinishedRun(60.0, 1200, "100|None")], 1200, "4|None", n_folds=3) is None
     assert estimate([FinishedRun(60.0, 1200, "4|0")], 1200, "4|960", n_folds=3) is None
