@@ -25,7 +25,7 @@ register()
 for noisy in ("alembic", "urllib3"):
     logging.getLogger(noisy).setLevel(logging.WARNING)
 
-INTERRUPTED = ("mrbench: interrupted: the grid point(s) in progress are marked KILLED; run the same command "
+INTERRUPTED = ("mrbench: {how}: the grid point(s) in progress are marked KILLED; run the same command "
                "again to resume (finished points are kept and skipped)")
 
 
@@ -78,7 +78,8 @@ def main(cfg: DictConfig) -> float | None:
 
 
 def cli(argv: list[str] | None = None) -> None:
-    """Check the command line, then hand it to Hydra; Ctrl-C ends with one line, status 130."""
+    """Check the command line, then hand it to Hydra; Ctrl-C ends with one line and status 130,
+    SIGTERM (`kill`) the same way with status 143."""
     from mrbench.cli_checks import OverrideError, check
 
     args = sys.argv[1:] if argv is None else argv
@@ -87,11 +88,15 @@ def cli(argv: list[str] | None = None) -> None:
     except OverrideError as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
         sys.exit(2)
+    from mrbench.interrupts import Terminated, terminate_as_interrupt
+
     try:
-        main()
-    except KeyboardInterrupt:
-        print(INTERRUPTED, file=sys.stderr, flush=True)
-        sys.exit(130)
+        with terminate_as_interrupt():
+            main()
+    except KeyboardInterrupt as stop:
+        terminated = isinstance(stop, Terminated)
+        print(INTERRUPTED.format(how="terminated (SIGTERM)" if terminated else "interrupted"), file=sys.stderr, flush=True)
+        sys.exit(143 if terminated else 130)
 
 
 if __name__ == "__main__":

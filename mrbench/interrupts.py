@@ -1,10 +1,16 @@
-"""Hold Ctrl-C across a store write that must not be cut in half.
+"""Ctrl-C and `kill` end a sweep the same way, and neither cuts a store write in half.
 
-A SIGINT that lands while a grid point is being claimed leaves a RUNNING run that no
-`except KeyboardInterrupt` ever closes (the claim has not returned yet); the next sweep then
-reads it as a process that died. One that lands while a finished point is being written can
-turn a result already stored into KILLED. Inside `held_interrupts()` the signal is noted and
-delivered once the block has ended, with whatever disposition SIGINT had before.
+A background job (`cmd &`, `nohup`, a scheduler) is stopped with SIGTERM, and its SIGINT is
+often ignored; Python's default for SIGTERM ends the process on the spot, leaving its grid
+point RUNNING until a later sweep reads it as a process that died. `terminate_as_interrupt()`
+turns SIGTERM into `Terminated`, a KeyboardInterrupt, so the runner records the point KILLED
+exactly as for Ctrl-C.
+
+A stop signal that lands while a grid point is being claimed leaves a RUNNING run that no
+`except KeyboardInterrupt` ever closes (the claim has not returned yet); one that lands while
+a finished point is being written can turn a result already stored into KILLED. Inside
+`held_interrupts()` the signal is noted and delivered once the block has ended, with whatever
+disposition it had before.
 """
 from __future__ import annotations
 
@@ -12,18 +18,54 @@ import contextlib
 import signal
 import threading
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Python raises KeyboardInterrupt for SIGINT."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated(f"terminated ({signal.Signals(signum).name})")
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
 
 @contextlib.contextmanager
-def held_interrupts():
-    """Delay SIGINT until the block ends (main thread only: signals are delivered there)."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
-        yield  # no Python-level handler to put back (installed from C): leave SIGINT alone
+def terminate_as_interrupt():
+    """Within the block, SIGTERM raises `Terminated` (main thread, and only where SIGTERM has
+    Python's default disposition: a handler someone else installed is left alone)."""
+    if not _main_thread() or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
         return
-    pending: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-        if pending:  # delivered as it would have been: KeyboardInterrupt, the default kill, or nothing
-            signal.raise_signal(signal.SIGINT)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def signal_name(exc: BaseException) -> str:
+    """How a stop is named in what is recorded: "SIGTERM" for `Terminated`, else "SIGINT"."""
+    return "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+
+
+@contextlib.contextmanager
+def held_interrupts():
+    """Delay SIGINT and SIGTERM until the block ends (main thread only: signals are delivered there)."""
+    if not _main_thread():
+        yield
+        return
+    # A disposition installed from C reads as None: there is nothing to put back, so leave it alone.
+    held = [s for s in STOP_SIGNALS if signal.getsignal(s) is not None]
+    pending: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in held}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(pending):  # delivered as it would have been: an exception, the default, or nothing
+            signal.raise_signal(s)

@@ -15,6 +15,38 @@ import sys
 import time
 
 
+STOP_GRACE_S = 10.0  # a sweep that had the terminal's Ctrl-C too gets this long to record its point KILLED
+STOP_WAIT_S = 120.0  # after which a sweep that has not ended is killed
+STOPPED = {130: "interrupted", 143: "terminated (SIGTERM)"}
+
+
+def run_sweep(cmd: list[str]) -> int:
+    """One sweep as a child process, stopped cleanly with this one. A Ctrl-C at a terminal
+    reaches both: the child gets `STOP_GRACE_S` to record its point KILLED and end by itself. A
+    `kill` reaches only this process: it is passed on as SIGTERM at once. Returns the child's
+    status (130 for Ctrl-C, 143 for SIGTERM, negative when a signal ended it)."""
+    from mrbench.interrupts import Terminated, held_interrupts
+
+    child = subprocess.Popen(cmd, env=os.environ.copy())
+    try:
+        return child.wait()
+    except KeyboardInterrupt as stop:
+        with held_interrupts():  # repeated Ctrl-C while the child records its point changes nothing
+            print("== make tables: stopping: waiting for the sweep to record its point as KILLED", file=sys.stderr,
+                  flush=True)
+            if not isinstance(stop, Terminated):
+                try:
+                    return child.wait(timeout=STOP_GRACE_S)
+                except subprocess.TimeoutExpired:
+                    pass  # the Ctrl-C was sent to this process alone, or the child ignores SIGINT
+            child.terminate()
+            try:
+                return child.wait(timeout=STOP_WAIT_S)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                return child.wait()
+
+
 def _fmt(seconds: float) -> str:
     m, s = divmod(int(max(0, seconds)), 60)
     h, m = divmod(m, 60)
@@ -125,13 +157,14 @@ def main(argv: list[str] | None = None) -> int:
         for j, block in enumerate(blocks):
             sweep_dir = os.path.abspath(f"multirun/make-tables/{time.strftime('%Y-%m-%d_%H-%M-%S')}-t{table}-{j}")
             cmd = sweep_command(table, args.profile, [*table_extra, *block, f"hydra.sweep.dir={sweep_dir}"])
-            rc = subprocess.call(cmd, env=os.environ.copy())
+            rc = run_sweep(cmd)
             dirs.append(sweep_dir)
+            if rc in STOPPED or rc < 0:
+                rc = rc if rc in STOPPED else 128 - rc  # -15 (killed by SIGTERM) reads 143
+                print(f"== make tables: {STOPPED.get(rc, 'stopped')}; run it again to resume", file=sys.stderr)
+                return rc
             if rc not in (0, 1):
                 failures.setdefault(table, []).append(f"the sweep `{' '.join(cmd[2:])}` exited with status {rc}")
-            if rc == 130:
-                print("== make tables: interrupted; run it again to resume", file=sys.stderr)
-                return 130
         failures.setdefault(table, []).extend(_failed_lines(dirs))
         for line in failures[table]:
             print(f"== make tables: table {table}: FAILED {line}", file=sys.stderr, flush=True)
@@ -151,5 +184,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def cli(argv: list[str] | None = None) -> int:
+    """`main`, with Ctrl-C and SIGTERM between sweeps ending in one line (130 and 143), as inside them."""
+    from mrbench.interrupts import Terminated, terminate_as_interrupt
+
+    try:
+        with terminate_as_interrupt():
+            return main(argv)
+    except KeyboardInterrupt as stop:
+        rc = 143 if isinstance(stop, Terminated) else 130
+        print(f"== make tables: {STOPPED[rc]}; run it again to resume", file=sys.stderr)
+        return rc
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(cli())

@@ -26,7 +26,7 @@ from mrbench.cpu import bf16_path, cpu_summary
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
 from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
-from mrbench.interrupts import held_interrupts
+from mrbench.interrupts import Terminated, held_interrupts, signal_name
 from mrbench.results_store import Busy, Claim, Finished
 
 # Config keys that do not change a result: they are left out of the cache key.
@@ -363,9 +363,11 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
         with tempfile.TemporaryDirectory() as tmp, held_interrupts():  # never a stored result turned KILLED
             store.finish(claim, metrics, run_artifacts.write(Path(tmp), cfg, name, records, y, groups))
             finished = True  # set before a held Ctrl-C is delivered
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:  # Ctrl-C, or SIGTERM as `interrupts.Terminated`
         if isinstance(claim, Claim) and not finished:
-            store.kill(claim, "interrupted (SIGINT) before it finished; rerun")
+            with held_interrupts():  # a second Ctrl-C must not leave the point RUNNING
+                store.kill(claim, f"{'terminated' if isinstance(stop, Terminated) else 'interrupted'} "
+                                  f"({signal_name(stop)}) before it finished; rerun")
         raise
     except Exception as exc:  # recorded, then re-raised for the caller to decide
         if not isinstance(claim, Claim):

@@ -5,8 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from mlflow.tracking import MlflowClient
-
+from stored_runs import grid_points
 from mrbench import runner
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,9 +23,7 @@ def test_baseline_from_an_outside_config_folder_runs_with_no_code_change(tmp_pat
     assert out.returncode == 0, out.stderr[-2000:]
     line = out.stdout.strip().splitlines()[-1]
     assert line.startswith("knn F+T loo 100%: accuracy") and "over 2 fold(s)" in line
-    c = MlflowClient(store)
-    exp = c.get_experiment_by_name("mrbench")
-    (run,) = c.search_runs([exp.experiment_id], "tags.model = 'knn' and tags.`mrbench.run_kind` = 'grid_point'")
+    (run,) = grid_points(store, "tags.model = 'knn'")
     assert run.info.status == "FINISHED" and run.data.params["model._target_"].endswith("KNeighborsClassifier")
 
 

@@ -12,8 +12,8 @@ import time
 from collections import Counter
 
 import pytest
-from mlflow.entities import ViewType
-from mlflow.tracking import MlflowClient
+
+from stored_runs import grid_points
 
 STARTERS, ROUNDS = 8, 5
 
@@ -54,10 +54,7 @@ def _race(uri: str) -> Counter:
 
 
 def _check(uri: str, outcomes: Counter) -> None:
-    c = MlflowClient(uri)
-    exp = c.get_experiment_by_name("mrbench")
-    runs = c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'",
-                         run_view_type=ViewType.ACTIVE_ONLY, max_results=1000)
+    runs = grid_points(uri)
     per_key = Counter(r.data.tags["mrbench.key"] for r in runs if r.info.status == "FINISHED")
     assert per_key == Counter({f"race-{r}": 1 for r in range(ROUNDS)}), per_key
     for r in range(ROUNDS):

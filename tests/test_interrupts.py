@@ -1,15 +1,23 @@
-"""Ctrl-C at the two store writes that must not be cut: the claim and the finished result."""
+"""Ctrl-C at the two store writes that must not be cut (the claim and the finished result), and
+SIGTERM recorded as Ctrl-C is."""
 from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import pytest
-from mlflow.tracking import MlflowClient
 
 from mrbench import runner, tracking
-from mrbench.interrupts import held_interrupts
+from mrbench.interrupts import Terminated, held_interrupts, terminate_as_interrupt
 from mrbench.mlflow_store import MlflowStore
+from stored_runs import grid_points
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(autouse=True)
@@ -50,11 +58,8 @@ def test_nothing_held_means_nothing_raised():
 
 
 def _only_point(store_uri):
-    c = MlflowClient(store_uri)
-    exp = c.get_experiment_by_name("mrbench")
-    runs = c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'")
-    assert len(runs) == 1
-    return runs[0]
+    (run,) = grid_points(store_uri)
+    return run
 
 
 def test_ctrl_c_during_the_claim_leaves_the_point_killed_as_interrupted(store, make_cfg, monkeypatch):
@@ -84,3 +89,133 @@ def test_ctrl_c_while_the_result_is_written_keeps_it_finished(store, make_cfg, m
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm"), model_name="svm")
     assert _only_point(store).info.status == "FINISHED", "a stored result was turned KILLED"
+
+
+# -- SIGTERM: what `kill` and schedulers send a background job ----------------------------
+
+@pytest.fixture
+def sigterm_raises():
+    """SIGTERM as the CLI has it (`Terminated`), restored to Python's default afterwards."""
+    old = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        with terminate_as_interrupt():
+            yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _kill():
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def test_sigterm_raises_terminated_only_inside_the_block():
+    old = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        with terminate_as_interrupt():
+            with pytest.raises(Terminated):
+                _kill()
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def test_someone_elses_sigterm_handler_is_left_alone():
+    seen = []
+    old = signal.signal(signal.SIGTERM, lambda s, f: seen.append(s))
+    try:
+        with terminate_as_interrupt():
+            _kill()
+        assert seen == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def test_a_held_sigterm_arrives_after_the_block(sigterm_raises):
+    reached_end = False
+    with pytest.raises(Terminated):
+        with held_interrupts():
+            _kill()
+            reached_end = True
+    assert reached_end
+
+
+def test_sigterm_between_folds_leaves_the_point_killed_as_terminated(store, make_cfg, monkeypatch, sigterm_raises):
+    real = MlflowStore.record_fold
+
+    def record_then_kill(self, *args, **kwargs):
+        real(self, *args, **kwargs)
+        _kill()
+
+    monkeypatch.setattr(MlflowStore, "record_fold", record_then_kill)
+    with pytest.raises(Terminated):
+        runner.run(make_cfg("model=svm"), model_name="svm")
+    run = _only_point(store)
+    assert run.info.status == "KILLED"
+    assert run.data.tags[tracking.ERROR_TAG].startswith("terminated (SIGTERM) before it finished")
+
+
+def test_kill_ends_the_cli_with_one_line_and_the_point_killed(tmp_path, store):
+    # The real CLI in its own process, stopped as `kill PID` stops a background job.
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "mrbench", "model=gan", "profile=smoke", "profile.model_params.gan.epochs=100000",
+           f"cache_dir={tmp_path}/cache", f"hydra.run.dir={tmp_path}/out"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not grid_points(store) or grid_points(store)[0].info.status != "RUNNING":
+            assert proc.poll() is None and time.monotonic() < deadline, "the point never started"
+            time.sleep(0.5)
+        proc.terminate()
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, out[-2000:]
+    assert "mrbench: terminated (SIGTERM)" in out and "Traceback" not in out, out[-2000:]
+    run = _only_point(store)
+    assert run.info.status == "KILLED" and "terminated (SIGTERM)" in run.data.tags[tracking.ERROR_TAG]
+
+
+# -- make tables: the sweep it runs is stopped with it --------------------------------------
+
+CHILD = """import signal, sys, time
+signal.signal(signal.SIGTERM, lambda *a: sys.exit(143))
+signal.signal(signal.SIGINT, lambda *a: sys.exit(130))
+open(sys.argv[1], "w").close()
+time.sleep(60)
+sys.exit(0)
+"""
+
+
+def _stop_once_started(marker: Path, sig: int) -> threading.Thread:
+    def go():
+        while not marker.exists():
+            time.sleep(0.05)
+        os.kill(os.getpid(), sig)  # this process alone, as `kill PID` does
+    t = threading.Thread(target=go, daemon=True)
+    t.start()
+    return t
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_stop_sent_to_make_tables_alone_reaches_its_sweep(tmp_path, sigterm_raises, monkeypatch, sig):
+    from mrbench import make_tables
+
+    monkeypatch.setattr(make_tables, "STOP_GRACE_S", 0.5)  # a Ctrl-C the child did not get: passed on after it
+    marker = tmp_path / "started"
+    _stop_once_started(marker, sig)
+    t0 = time.monotonic()
+    assert make_tables.run_sweep([sys.executable, "-c", CHILD, str(marker)]) == 143
+    assert time.monotonic() - t0 < 30, "the sweep ran on after make tables was stopped"
+
+
+@pytest.mark.parametrize("rc, words", [(130, "interrupted"), (143, "terminated (SIGTERM)"), (-15, "terminated (SIGTERM)")])
+def test_make_tables_stops_when_its_sweep_was_stopped(store, monkeypatch, capsys, rc, words):
+    from mrbench import make_tables
+
+    calls = []
+    monkeypatch.setattr(make_tables, "run_sweep", lambda cmd: calls.append(cmd) or rc)
+    expected = 143 if rc == -15 else rc
+    assert make_tables.main(["--profile", "smoke", "--tables", "1,2", "--no-report", "--no-published"]) == expected
+    assert len(calls) == 1, "make tables went on to the next sweep"
+    assert f"== make tables: {words}; run it again to resume" in capsys.readouterr().err

@@ -11,6 +11,7 @@ import pytest
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
+from stored_runs import grid_points
 from mrbench import published, runner
 from mrbench.mlflow_store import MlflowStore
 from mrbench.report import compile_report
@@ -68,7 +69,7 @@ def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, st
         assert again.skipped and again.accuracies == before.accuracies and again.run_id != before.run_id
     c = MlflowClient(uri)
     exp = c.get_experiment_by_name("mrbench")
-    parents = c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL)
+    parents = grid_points(uri, view=ViewType.ALL)
     assert len(parents) == 2 and all(p.info.status == "FINISHED" for p in parents)
     for p in parents:
         assert p.data.tags[published.RESTORED_TAG] == f"published/{p.data.tags['mrbench.key']}.json"
@@ -208,8 +209,7 @@ def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp
     uri = fresh_store(tmp_path / "other", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report"]) == 0
     assert "== make tables: published results" in capsys.readouterr().out
-    assert len(MlflowClient(uri).search_runs([MlflowClient(uri).get_experiment_by_name("mrbench").experiment_id],
-                                             "tags.`mrbench.run_kind` = 'grid_point'")) == 2
+    assert len(grid_points(uri)) == 2
     fresh_store(tmp_path / "third", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report", "--no-published"]) == 0
     assert "published" not in capsys.readouterr().out

@@ -7,16 +7,13 @@ from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
 import spy_models
+from stored_runs import grid_points
 from mrbench import provenance, runner, time_estimate, tracking
 from mrbench.config import ConfigError
 
 
 def _parents(uri):
-    c = MlflowClient(uri)
-    exp = c.get_experiment_by_name("mrbench")
-    if exp is None:  # nothing was ever opened: the error came before the store
-        return []
-    return c.search_runs([exp.experiment_id], "tags.`mrbench.run_kind` = 'grid_point'", run_view_type=ViewType.ALL)
+    return grid_points(uri, view=ViewType.ALL)
 
 
 def test_one_point_logs_parent_children_metrics_and_artifacts(store, make_cfg):
