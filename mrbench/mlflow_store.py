@@ -12,7 +12,9 @@ The ledger itself is created by whoever wins `create_experiment` (names are uniq
 """
 from __future__ import annotations
 
+import json
 import os
+import tempfile
 import time
 from pathlib import Path
 from urllib.parse import urlparse
@@ -20,10 +22,11 @@ from urllib.parse import urlparse
 from mlflow.entities import ViewType
 from mlflow.exceptions import MlflowException
 
-from mrbench import tracking
+from mrbench import fold_resume, tracking
 from mrbench.results_store import Busy, Claim, Finished, StoreError
 
 LEDGER_TAG = "mrbench.claims_ledger_run"
+KEPT_FROM_TAG = "mrbench.kept_from"  # on a fold run: the earlier attempt whose result it keeps
 CLAIMED_TAG = "mrbench.claim_slot"
 YIELDED = "yielded: another process owns this grid point"
 
@@ -57,6 +60,18 @@ def _explain(uri: str, exc: BaseException) -> StoreError:
             "MLFLOW_TRACKING_USERNAME and MLFLOW_TRACKING_PASSWORD to an account of that server.")
     return StoreError(f"the results store {uri} failed: {text.splitlines()[0][:300]}. Check the store, "
                       "or unset MLFLOW_TRACKING_URI to use the project's own SQLite store.")
+
+
+def _read_fold_file(c, run_id: str):
+    """A fold run's fold.json, parsed as JSON (never unpickled), or None."""
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            path = Path(c.download_artifacts(run_id, fold_resume.FILE, tmp))
+            if path.stat().st_size > fold_resume.MAX_BYTES:
+                return None
+            return json.loads(path.read_text())
+        except Exception:  # missing (an older run, a fold evaluator), unreadable or not JSON: fit it again
+            return None
 
 
 def check_server(uri: str, timeout: float = 5.0) -> None:
@@ -237,17 +252,39 @@ class MlflowStore:
         return None  # FAILED, KILLED, SCHEDULED
 
     # -- recording ---------------------------------------------------------------------
-    def record_fold(self, claim: Claim, fold: dict, history: list[dict]) -> None:
+    def record_fold(self, claim: Claim, fold: dict, history: list[dict], detail: dict | None = None,
+                    kept_from: str | None = None) -> None:
         of = f"/{fold['n_folds']}" if fold.get("n_folds") else ""  # "fold 1/2", as the terminal counts
-        child = tracking.start_run(self.experiment_id, f"{claim.name} fold {fold['fold_number']}{of}", {
-            tracking.RUN_KIND_TAG: "fold", "fold": str(fold["fold"]), "test_group": fold.get("test_group", ""),
-            "model": fold.get("model", "")}, parent_id=claim.run_id)
+        tags = {tracking.RUN_KIND_TAG: "fold", "fold": str(fold["fold"]), "test_group": fold.get("test_group", ""),
+                "model": fold.get("model", "")}
+        if kept_from:
+            tags[KEPT_FROM_TAG] = kept_from
+        child = tracking.start_run(self.experiment_id, f"{claim.name} fold {fold['fold_number']}{of}", tags,
+                                   parent_id=claim.run_id)
         values = {k: fold[k] for k in ("accuracy", "fit_time", "predict_time", "n_train", "n_labeled", "n_test")
                   if fold.get(k) is not None}
         tracking.log_metrics(child, values, curves=history)
+        if detail is not None:  # what a rerun needs to keep this fold if the point never finishes
+            tracking.client().log_dict(child, detail, fold_resume.FILE)
         tracking.end_run(child)
         tracking.log_metrics(claim.run_id, {"fold_accuracy": fold["accuracy"]}, step=int(fold["fold"]),
                              tags={tracking.HEARTBEAT_TAG: str(int(time.time()))})
+
+    def earlier_folds(self, key: str, max_attempts: int = 10) -> list[tuple[str, object]]:
+        """(grid-point run id, parsed fold.json) for every fold that earlier attempts at `key`
+        completed without the point finishing (killed or failed), newest attempt first. A file
+        that is missing, too large or not JSON is left out (`fold_resume` checks the rest)."""
+        c = tracking.client()
+        attempts = [r for r in tracking.find_runs(self.experiment_id, key)
+                    if r.info.status in ("KILLED", "FAILED")][:max_attempts]
+        found = []
+        for parent in attempts:
+            for kid in c.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
+                                     run_view_type=ViewType.ACTIVE_ONLY, max_results=5000):
+                data = _read_fold_file(c, kid.info.run_id)
+                if data is not None:
+                    found.append((parent.info.run_id, data))
+        return found
 
     def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
         tracking.log_metrics(claim.run_id, metrics)

@@ -27,9 +27,14 @@ def grid_prefix() -> str:
 class Progress:
     """Prints where a grid point is; `epoch_callback` plugs into the neural models' fit."""
 
-    def __init__(self, label: str, n_folds: int, stream=None, interactive: bool | None = None):
+    def __init__(self, label: str, n_folds: int, stream=None, interactive: bool | None = None,
+                 numbers: list[int] | None = None, total: int | None = None):
+        """`n_folds` folds to fit now; `numbers` (1-based) and `total` name them among all the
+        point's folds when some were kept from an earlier attempt (fold 3/3 fitted, 1-2 kept)."""
         self.label = label
         self.n_folds = n_folds
+        self.numbers = list(numbers) if numbers is not None else list(range(1, n_folds + 1))
+        self.total = n_folds if total is None else total
         self.stream = stream or sys.stderr
         self.interactive = self.stream.isatty() if interactive is None else interactive
         self.fold = 0
@@ -42,8 +47,17 @@ class Progress:
         self.stream.write(text + end)
         self.stream.flush()
 
+    def _fold_name(self, k: int) -> str:
+        return f"fold {self.numbers[k]}/{self.total}"
+
     def start(self) -> None:
-        self._write(f"{self.prefix}{self.label}: {self.n_folds} fold(s)")
+        kept = self.total - self.n_folds
+        self._write(f"{self.prefix}{self.label}: {self.total} fold(s)"
+                    + (f", {kept} kept from an earlier attempt, {self.n_folds} to fit" if kept else ""))
+
+    def kept_fold(self, number: int, accuracy: float, run_id: str) -> None:
+        self._write(f"{self.prefix}fold {number}/{self.total} accuracy {100 * accuracy:.1f} % "
+                    f"(kept: fitted by the unfinished run {run_id})")
 
     def start_fold(self, k: int) -> None:
         self.fold = k
@@ -60,7 +74,7 @@ class Progress:
         extra = ""
         if logs:
             extra = " " + " ".join(f"{k}={v:.3g}" for k, v in logs.items() if isinstance(v, float))
-        line = (f"{self.prefix}fold {self.fold + 1}/{self.n_folds} epoch {epoch}/{n_epochs} "
+        line = (f"{self.prefix}{self._fold_name(self.fold)} epoch {epoch}/{n_epochs} "
                 f"[{'#' * filled}{'.' * (width - filled)}] ETA {_fmt(eta)}{extra}")
         if self.interactive:
             self._write("\r" + line[:150].ljust(150), end="")
@@ -72,7 +86,7 @@ class Progress:
 
     def worker_callback(self, k: int) -> "WorkerEpochLog":
         """An epoch callback for fold k (0-based) fitted in another process (fold_jobs > 1)."""
-        return WorkerEpochLog(self.prefix, k, self.n_folds)
+        return WorkerEpochLog(self.prefix, self.numbers[k] - 1, self.total)
 
     def end_fold(self, accuracy: float, seconds: float | None = None) -> None:
         """`seconds`: the fold's own time where it ran beside others (else since start_fold)."""
@@ -80,7 +94,7 @@ class Progress:
         done = self.fold + 1
         eta = (now - self.t0) / done * (self.n_folds - done)
         took = now - self._fold_t0 if seconds is None else seconds
-        self._write(f"{self.prefix}fold {done}/{self.n_folds} accuracy {100 * accuracy:.1f} % "
+        self._write(f"{self.prefix}{self._fold_name(self.fold)} accuracy {100 * accuracy:.1f} % "
                     f"({took:.1f} s, ETA {_fmt(eta)})")
 
 

@@ -59,8 +59,14 @@ class ResultsStore(Protocol):
               force: bool = False) -> Claim | Finished | Busy:
         """Atomically become the one process that runs `key`, or learn who did."""
 
-    def record_fold(self, claim: Claim, fold: dict, history: list[dict]) -> None:
-        """Record one evaluated fold (metrics, curves) under the claim."""
+    def record_fold(self, claim: Claim, fold: dict, history: list[dict], detail: dict | None = None,
+                    kept_from: str | None = None) -> None:
+        """Record one evaluated fold (metrics, curves) under the claim; `detail` (JSON: test
+        rows, predictions) lets a rerun keep it, `kept_from` names the attempt it was kept from."""
+
+    def earlier_folds(self, key: str) -> list[tuple[str, object]]:
+        """(run id, fold detail) of folds that unfinished earlier attempts at `key` completed,
+        newest first (optional: a store without it makes every rerun fit every fold)."""
 
     def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
         """Close the claim as FINISHED with summary metrics and artifact files."""

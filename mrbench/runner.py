@@ -7,6 +7,7 @@ config + data fingerprint + its model's code key + noise generator) is skipped.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -19,7 +20,7 @@ import numpy as np
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from mrbench import fingerprints, provenance, run_artifacts, time_estimate, tracking
+from mrbench import fingerprints, fold_resume, provenance, run_artifacts, time_estimate, tracking
 from mrbench.code_keys import code_key
 from mrbench.config import ConfigError, validate
 from mrbench.cpu import bf16_path, cpu_summary
@@ -241,30 +242,56 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     return f"{what}; {time_estimate.describe(guess, workers)}"
 
 
+def _kept_folds(cfg, store, key: str, folds, y) -> dict:
+    """Folds an unfinished earlier attempt at this key completed (`mrbench.fold_resume`); none
+    with force=true, and none from a store that cannot say."""
+    if cfg.force or not hasattr(store, "earlier_folds"):
+        return {}
+    try:
+        return fold_resume.keep(store.earlier_folds(key), folds, y)
+    except Exception:  # keeping folds saves time; failing to is never a reason to stop
+        return {}
+
+
 def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, progress_stream) -> list:
-    """Evaluate every fold, recording each in the store as it completes."""
+    """Evaluate every fold not kept from an unfinished earlier attempt, recording each in the
+    store as it completes."""
     make_estimator = functools.partial(build_estimator, OmegaConf.to_container(cfg.model, resolve=True))
-    batch = batching_applies(probe, cfg.batch_folds, cfg.device, folds)
-    jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(folds))
-    _say(progress_stream, _plan(cfg, model_name, len(folds), X.shape[1], jobs, store))
-    progress = Progress(claim.name, len(folds), stream=progress_stream)
+    number = {f.index: i + 1 for i, f in enumerate(folds)}
+    kept = _kept_folds(cfg, store, claim.key, folds, y)
+    todo = [f for f in folds if f.index not in kept]
+    batch = batching_applies(probe, cfg.batch_folds, cfg.device, todo)
+    jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(todo))
+    _say(progress_stream, _plan(cfg, model_name, len(todo), X.shape[1], jobs, store))
+    progress = Progress(claim.name, len(todo), stream=progress_stream, numbers=[number[f.index] for f in todo],
+                        total=len(folds))
     progress.start()
     records = []
+
+    def record(rec, kept_from=None):
+        rec = dataclasses.replace(rec, fold_number=number[rec.fold])
+        records.append(rec)
+        store.record_fold(claim, {**rec.summary(), "model": model_name, "n_folds": len(folds)}, rec.history,
+                          fold_resume.payload(rec), kept_from=kept_from)
+        return rec
+
     try:
+        for index in sorted(kept, key=number.get):
+            rec = record(kept[index].record, kept_from=kept[index].run_id)
+            progress.kept_fold(rec.fold_number, rec.accuracy, kept[index].run_id)
         if jobs > 1 and not is_fold_evaluator(probe):
-            fold_records, seconds = _folds_in_workers(make_estimator, X, y, folds, jobs, progress), True
+            fold_records, seconds = _folds_in_workers(make_estimator, X, y, todo, jobs, progress), True
         else:
-            fold_records = evaluate(make_estimator, X, y, folds, batch=batch, jobs=jobs, progress=progress,
+            fold_records = evaluate(make_estimator, X, y, todo, batch=batch, jobs=jobs, progress=progress,
                                     context={"labeled_pct": float(cfg.labeled_pct), "seed": int(cfg.seed)})
             seconds = False
         for rec in fold_records:
-            records.append(rec)
-            store.record_fold(claim, {**rec.summary(), "model": model_name, "n_folds": len(folds)}, rec.history)
+            record(rec)
             progress.end_fold(rec.accuracy, rec.fit_time + rec.predict_time if seconds else None)
     except Exception as exc:
         exc.mrbench_records = records  # the folds that did finish, for the failure's summary
         raise
-    return records
+    return sorted(records, key=lambda r: r.fold_number)
 
 
 def _folds_in_workers(make_estimator, X, y, folds, jobs: int, progress):
