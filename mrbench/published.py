@@ -105,10 +105,31 @@ def _write_json(path: Path, obj: dict) -> None:
     os.replace(tmp, path)
 
 
+def _tables_tag(tags: dict) -> set[str]:
+    return {t for t in str(tags.get("tables", "")).split(",") if t}
+
+
+def _add_tables(path: Path, run) -> int:
+    """Write the tables a published point fills since it was published (another table's sweep
+    reused it: `add_table`) into its file; 1 if the file changed. Nothing else in it is touched."""
+    try:
+        obj = json.loads(path.read_text())
+        have = _tables_tag(obj["tags"])
+    except (ValueError, OSError, TypeError, KeyError):
+        return 0  # an unreadable file is restore's to refuse, not this one's to repair
+    new = _tables_tag(run.data.tags) - have
+    if not new:
+        return 0
+    obj["tags"]["tables"] = ",".join(sorted(have | new))
+    _write_json(path, obj)
+    return 1
+
+
 def export(profile: str, source: str, out: Path, experiment: str = "mrbench", log=print) -> int:
     """Write every finished grid point of (profile, source) in the store to `out`; returns how many.
 
-    A point already in `out` under the same key is rewritten only if the store holds a newer run.
+    A point already in `out` under the same key is rewritten only if the store holds a newer run;
+    a table that has reused it since is added to its `tables` tag.
     A point this checkout would not reuse (another key now, other data) is listed, not written:
     an old budget's or old code's run left in the store is never published as current."""
     from mlflow.entities import ViewType
@@ -125,16 +146,18 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
         f"tags.profile = '{profile}' and tags.`data.source` = '{source}'"),
         run_view_type=ViewType.ACTIVE_ONLY, max_results=50000, order_by=["attributes.start_time DESC"])
     newest: dict[str, object] = {}
+    n, stale = 0, []
     for r in runs:
         if RESTORED_TAG in r.data.tags and (out / f"{r.data.tags[tracking.KEY_TAG]}.json").exists():
-            continue  # restored from this very folder: the file is already its record
+            n += _add_tables(out / f"{r.data.tags[tracking.KEY_TAG]}.json", r)  # the file is its record
+            continue
         newest.setdefault(r.data.tags[tracking.KEY_TAG], r)
-    n, stale = 0, []
     for key, run in newest.items():
         path = out / f"{key}.json"
         if path.exists():
             try:
                 if int(json.loads(path.read_text()).get("start_time", 0)) >= run.info.start_time:
+                    n += _add_tables(path, run)
                     continue
             except (ValueError, OSError, TypeError):
                 pass  # unreadable: rewrite it from the store

@@ -213,3 +213,20 @@ def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp
     fresh_store(tmp_path / "third", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report", "--no-published"]) == 0
     assert "published" not in capsys.readouterr().out
+
+
+def test_a_table_that_reuses_a_published_point_is_added_to_its_file(points, tmp_path, monkeypatch, fresh_store):
+    # Table 5's 4 s cell is table 1's fully labeled point: its sweep tags the run, and the file must say so.
+    _, first = points
+    folder = tmp_path / "published"
+    _export(folder)
+    MlflowStore().add_table(first[0].run_id, 4)
+    assert published.export("smoke", "simulated", folder, log=lambda s: None) == 1
+    tags = {json.loads(f.read_text())["key"]: json.loads(f.read_text())["tags"] for f in folder.glob("*.json")}
+    assert tags[first[0].key]["tables"] == "2,4" and tags[first[1].key]["tables"] == "2"
+    assert published.export("smoke", "simulated", folder, log=lambda s: None) == 0  # nothing new: nothing written
+    fresh_store(tmp_path / "other", monkeypatch)  # and a store restored from the folder brings it back
+    published.restore(MlflowStore(), folder, log=lambda s: None)
+    MlflowStore().add_table(grid_points(f"sqlite:///{tmp_path}/other/mlruns/mlflow.db", "tags.model = 'svm'")[0].info.run_id, 6)
+    assert published.export("smoke", "simulated", folder, log=lambda s: None) == 1
+    assert json.loads((folder / f"{first[0].key}.json").read_text())["tags"]["tables"] == "2,4,6"

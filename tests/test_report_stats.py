@@ -216,3 +216,22 @@ def test_best_modality_claim_read_at_one_fraction_says_what_that_fraction_shows(
     assert "1 %: 70.0 vs best other force_temperature_contact_mic 75.0" in behind["evidence"]
     cells.loc[ft, "mean"] = 80.0
     assert best(cells)["status"] == "holds"
+
+
+def test_a_window_that_helps_reads_as_a_gain_not_a_double_minus():
+    # As on the simulator: the microphone is better at 0.2 s than at 1 s; only the two windows of
+    # each set that the claim reads are measured.
+    cells, comp, runs = _paper_cells()
+    t5 = cells["table"] == 5
+    keep = t5 & (((cells["modality"] == "force_temperature") & cells["value"].isin(["4", "0.2"]))
+                 | ((cells["modality"] == "contact_mic") & cells["value"].isin(["1", "0.2"])))
+    cells.loc[t5 & ~keep, ["n", "mean"]] = [0, np.nan]
+    at = {("force_temperature", "4"): 94.5, ("force_temperature", "0.2"): 81.9,
+          ("contact_mic", "1"): 93.8, ("contact_mic", "0.2"): 97.0}
+    for (m, w), mean in at.items():
+        cells.loc[t5 & (cells["modality"] == m) & (cells["value"] == w), "mean"] = mean
+    v = verdicts(cells, comp, runs, "paper", thresholds={})
+    row = v[v["claim"].str.contains("short contact windows")].iloc[0]
+    assert row["status"] == "holds"
+    assert "0.2 s: force+temperature -12.6, microphone +3.2 points" in row["evidence"], row["evidence"]
+    assert "--" not in row["evidence"] and row["paper"] == "0.2 s: -6.7 vs -1.5"

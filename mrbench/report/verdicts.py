@@ -266,9 +266,10 @@ def _short_windows(cells):
         return _row(claim, "not measured", "no window <= 0.5 s measured for both force+temperature and the microphone")
     worse = [s for s in shared if d_ft[s] > d_mic[s]]
     status = "holds" if len(worse) == len(shared) else "partly" if worse else "does not hold"
-    ev = "; ".join(f"{s:g} s: force+temperature -{d_ft[s]:.1f}, microphone -{d_mic[s]:.1f} points" for s in shared)
-    paper = "; ".join(f"{s:g} s: -{p_ft[s]:.1f} vs -{p_mic[s]:.1f}" for s in shared if s in p_ft and s in p_mic)
-    return _row(claim, status, ev + " (loss from each set's longest window)", paper, pd.concat([ft, mic]))
+    # Signed changes from the longest window: a set that gains reads "+", never "--".
+    ev = "; ".join(f"{s:g} s: force+temperature {-d_ft[s]:+.1f}, microphone {-d_mic[s]:+.1f} points" for s in shared)
+    paper = "; ".join(f"{s:g} s: {-p_ft[s]:+.1f} vs {-p_mic[s]:+.1f}" for s in shared if s in p_ft and s in p_mic)
+    return _row(claim, status, ev + " (change from each set's longest window)", paper, pd.concat([ft, mic]))
 
 
 def _runtime(cells, runs, profile):
