@@ -88,15 +88,14 @@ def cli(argv: list[str] | None = None) -> None:
     except OverrideError as exc:
         print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
         sys.exit(2)
-    from mrbench.interrupts import Terminated, terminate_as_interrupt
+    from mrbench.interrupts import STOPPED, exit_status, terminate_as_interrupt
 
     try:
         with terminate_as_interrupt():
             main()
     except KeyboardInterrupt as stop:
-        terminated = isinstance(stop, Terminated)
-        print(INTERRUPTED.format(how="terminated (SIGTERM)" if terminated else "interrupted"), file=sys.stderr, flush=True)
-        sys.exit(143 if terminated else 130)
+        print(INTERRUPTED.format(how=STOPPED[exit_status(stop)]), file=sys.stderr, flush=True)
+        sys.exit(exit_status(stop))
 
 
 if __name__ == "__main__":

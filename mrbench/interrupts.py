@@ -19,6 +19,7 @@ import signal
 import threading
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOPPED = {130: "interrupted", 143: "terminated (SIGTERM)"}  # a stopped command's exit status -> its words
 
 
 class Terminated(KeyboardInterrupt):
@@ -47,9 +48,14 @@ def terminate_as_interrupt():
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def signal_name(exc: BaseException) -> str:
-    """How a stop is named in what is recorded: "SIGTERM" for `Terminated`, else "SIGINT"."""
-    return "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+def exit_status(stop: BaseException) -> int:
+    """A stopped command's exit status, as a shell reports a signal: 143 for SIGTERM, 130 for Ctrl-C."""
+    return 143 if isinstance(stop, Terminated) else 130
+
+
+def recorded_reason(stop: BaseException) -> str:
+    """How a point stopped, as the store records it: "terminated (SIGTERM)" or "interrupted (SIGINT)"."""
+    return STOPPED[143] if isinstance(stop, Terminated) else f"{STOPPED[130]} (SIGINT)"
 
 
 @contextlib.contextmanager

@@ -14,10 +14,11 @@ import subprocess
 import sys
 import time
 
+from mrbench.interrupts import STOPPED
+
 
 STOP_GRACE_S = 10.0  # a sweep that had the terminal's Ctrl-C too gets this long to record its point KILLED
 STOP_WAIT_S = 120.0  # after which a sweep that has not ended is killed
-STOPPED = {130: "interrupted", 143: "terminated (SIGTERM)"}
 
 
 def run_sweep(cmd: list[str]) -> int:
@@ -186,15 +187,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def cli(argv: list[str] | None = None) -> int:
     """`main`, with Ctrl-C and SIGTERM between sweeps ending in one line (130 and 143), as inside them."""
-    from mrbench.interrupts import Terminated, terminate_as_interrupt
+    from mrbench.interrupts import exit_status, terminate_as_interrupt
 
     try:
         with terminate_as_interrupt():
             return main(argv)
     except KeyboardInterrupt as stop:
-        rc = 143 if isinstance(stop, Terminated) else 130
-        print(f"== make tables: {STOPPED[rc]}; run it again to resume", file=sys.stderr)
-        return rc
+        print(f"== make tables: {STOPPED[exit_status(stop)]}; run it again to resume", file=sys.stderr)
+        return exit_status(stop)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from mrbench.cpu import bf16_path, cpu_summary
 from mrbench.evaluation import batching_applies, evaluate, is_fold_evaluator, parallel_folds
 from mrbench.progress import Progress, grid_prefix
 from mrbench.protocols import make_folds
-from mrbench.interrupts import Terminated, held_interrupts, signal_name
+from mrbench.interrupts import held_interrupts, recorded_reason
 from mrbench.results_store import Busy, Claim, Finished
 
 # Config keys that do not change a result: they are left out of the cache key.
@@ -393,8 +393,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
     except KeyboardInterrupt as stop:  # Ctrl-C, or SIGTERM as `interrupts.Terminated`
         if isinstance(claim, Claim) and not finished:
             with held_interrupts():  # a second Ctrl-C must not leave the point RUNNING
-                store.kill(claim, f"{'terminated' if isinstance(stop, Terminated) else 'interrupted'} "
-                                  f"({signal_name(stop)}) before it finished; rerun")
+                store.kill(claim, f"{recorded_reason(stop)} before it finished; rerun")
         raise
     except Exception as exc:  # recorded, then re-raised for the caller to decide
         if not isinstance(claim, Claim):

@@ -62,15 +62,20 @@ def _only_point(store_uri):
     return run
 
 
+def _signal_inside(monkeypatch, method: str, send) -> None:
+    """`MlflowStore.<method>` does its work, then `send()` lands before the call returns."""
+    real = getattr(MlflowStore, method)
+
+    def then_signal(self, *args, **kwargs):
+        out = real(self, *args, **kwargs)
+        send()
+        return out
+
+    monkeypatch.setattr(MlflowStore, method, then_signal)
+
+
 def test_ctrl_c_during_the_claim_leaves_the_point_killed_as_interrupted(store, make_cfg, monkeypatch):
-    real = MlflowStore.claim
-
-    def claim_then_ctrl_c(self, *args, **kwargs):
-        claim = real(self, *args, **kwargs)  # the run exists: a Ctrl-C before the claim returns
-        _ctrl_c()
-        return claim
-
-    monkeypatch.setattr(MlflowStore, "claim", claim_then_ctrl_c)
+    _signal_inside(monkeypatch, "claim", _ctrl_c)  # the run exists: a Ctrl-C before the claim returns
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm"), model_name="svm")
     run = _only_point(store)
@@ -79,13 +84,7 @@ def test_ctrl_c_during_the_claim_leaves_the_point_killed_as_interrupted(store, m
 
 
 def test_ctrl_c_while_the_result_is_written_keeps_it_finished(store, make_cfg, monkeypatch):
-    real = MlflowStore.finish
-
-    def finish_then_ctrl_c(self, *args, **kwargs):
-        real(self, *args, **kwargs)
-        _ctrl_c()
-
-    monkeypatch.setattr(MlflowStore, "finish", finish_then_ctrl_c)
+    _signal_inside(monkeypatch, "finish", _ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm"), model_name="svm")
     assert _only_point(store).info.status == "FINISHED", "a stored result was turned KILLED"
@@ -140,13 +139,7 @@ def test_a_held_sigterm_arrives_after_the_block(sigterm_raises):
 
 
 def test_sigterm_between_folds_leaves_the_point_killed_as_terminated(store, make_cfg, monkeypatch, sigterm_raises):
-    real = MlflowStore.record_fold
-
-    def record_then_kill(self, *args, **kwargs):
-        real(self, *args, **kwargs)
-        _kill()
-
-    monkeypatch.setattr(MlflowStore, "record_fold", record_then_kill)
+    _signal_inside(monkeypatch, "record_fold", _kill)
     with pytest.raises(Terminated):
         runner.run(make_cfg("model=svm"), model_name="svm")
     run = _only_point(store)
