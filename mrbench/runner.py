@@ -234,9 +234,8 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     labels = time_estimate.labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct,
                                                        "unlabeled_per_class": cfg.unlabeled_per_class}))
     try:
-        runs = store.finished_fold_times({"model": model_name, "protocol": cfg.protocol.name,
-                                          "profile": cfg.profile.name})
-        guess = time_estimate.estimate(runs, width, labels, n_folds, workers)
+        runs = store.finished_fold_times({"model": model_name, "profile": cfg.profile.name})  # every protocol
+        guess = time_estimate.estimate(runs, width, labels, n_folds, workers, protocol=cfg.protocol.name)
     except Exception:  # an estimate is a nicety; never a reason to stop
         guess = None
     return f"{what}; {time_estimate.describe(guess, workers)}"

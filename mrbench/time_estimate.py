@@ -8,7 +8,10 @@ the ratio the two label sets show at a width both ran (the GAN's time barely mov
 fraction, the MLP's grows in proportion to it: the ratio holds either). Failing that, it
 interpolates between the siblings' widths, scales in proportion only above the widest (an upper
 bound: the fixed part is not scaled away) and takes the narrowest's time as it is below it (also
-an upper bound). It is a rough first figure: the epoch ETA replaces it after one epoch.
+an upper bound). A protocol's first cell at new labels (table 3's first 1 % point, with only its
+4 % point run) is carried over the same way, by the ratio the labels show under another protocol
+(6-fold); a protocol's very first cell takes another protocol's time per fold at its labels. It is
+a rough first figure: the epoch ETA replaces it after one epoch.
 """
 from __future__ import annotations
 
@@ -43,6 +46,12 @@ class FinishedRun:
     seconds_per_fold: float
     width: int
     labels: str  # labeled fraction and unlabeled pool, e.g. "4|None"
+    protocol: str = ""  # e.g. "kfold6", "loo"
+
+    @property
+    def place(self) -> tuple[str, int]:
+        """Where labels are compared: the same protocol and feature width."""
+        return self.protocol, self.width
 
 
 @dataclass(frozen=True)
@@ -56,7 +65,8 @@ def from_run(metrics: dict[str, float], params: dict[str, str]) -> FinishedRun |
     """One finished run's `FinishedRun`; None for a run without the metrics or params it needs."""
     try:
         width = feature_width(params["modality"], float(params["ft_seconds"]), float(params["mic_seconds"]))
-        return FinishedRun(metrics["fit_time_mean"] + metrics.get("predict_time_mean", 0.0), width, labels_of(params))
+        return FinishedRun(metrics["fit_time_mean"] + metrics.get("predict_time_mean", 0.0), width, labels_of(params),
+                           params.get("protocol.name", ""))
     except (KeyError, ValueError):
         return None
 
@@ -79,6 +89,11 @@ def _mean_by_width(runs: list[FinishedRun]) -> dict[int, float]:
     return {w: float(np.mean([r.seconds_per_fold for r in runs if r.width == w])) for w in {r.width for r in runs}}
 
 
+def _mean_by_place(runs: list[FinishedRun]) -> dict[tuple[str, int], float]:
+    places = {r.place for r in runs}
+    return {p: float(np.mean([r.seconds_per_fold for r in runs if r.place == p])) for p in places}
+
+
 def _label_words(labels: str) -> str:
     """ "4|None" -> "4 % labeled"; "4|960" -> "4 % labeled with 960 unlabeled per class"."""
     pct, pool = labels.split("|", 1)
@@ -90,40 +105,52 @@ def _label_order(labels: str) -> tuple[float, str]:
     return float(pct), pool
 
 
-def _carried_over(runs: list[FinishedRun], width: int, labels: str,
-                  same: dict[int, float]) -> tuple[float, int, str] | None:
-    """Per-fold seconds at `width` from other label sets that ran it, each scaled by its ratio to
-    `labels` at the widths both ran; with the number of runs used and how. None if no set qualifies."""
-    guesses, used, names = [], 0, []
+def _carried_over(runs: list[FinishedRun], place: tuple[str, int], labels: str,
+                  same: dict[tuple[str, int], float]) -> tuple[float, int, str] | None:
+    """Per-fold seconds at `place` (protocol, width) from other label sets that ran it, each scaled
+    by its ratio to `labels` at the places both ran; with the number of runs used and how. None if
+    no set qualifies."""
+    guesses, used, names, elsewhere = [], 0, [], set()
     for other in sorted({r.labels for r in runs} - {labels}, key=_label_order):
         theirs = [r for r in runs if r.labels == other]
-        by_width = _mean_by_width(theirs)
-        shared = sorted(set(by_width) & set(same))
-        if width not in by_width or not shared:
+        by_place = _mean_by_place(theirs)
+        shared = sorted(set(by_place) & set(same))
+        if place not in by_place or not shared:
             continue
-        ratio = float(np.mean([same[w] / by_width[w] for w in shared]))
-        guesses.append(by_width[width] * ratio)
-        used += sum(r.width in shared or r.width == width for r in theirs)
+        ratio = float(np.mean([same[p] / by_place[p] for p in shared]))
+        guesses.append(by_place[place] * ratio)
+        used += sum(r.place in shared or r.place == place for r in theirs)
         names.append(_label_words(other))
+        elsewhere |= {p[0] for p in shared if p[0] != place[0]}
     if not guesses:
         return None
-    return (float(np.mean(guesses)), used,
-            f"carried over from {', '.join(names)} at {width:,} features by the ratio at the widths both ran")
+    where = f"the ratio they show under {', '.join(sorted(elsewhere))}" if elsewhere else "the ratio at the widths both ran"
+    return float(np.mean(guesses)), used, f"carried over from {', '.join(names)} at {place[1]:,} features by {where}"
 
 
-def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1) -> Estimate | None:
-    """Minutes for `n_folds` folds in rounds of `workers` fold workers, from the runs with the same
-    labels carried over to `width` (see the module docstring). None when no run has those labels."""
+def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1,
+             protocol: str = "") -> Estimate | None:
+    """Minutes for `n_folds` folds of `protocol` in rounds of `workers` fold workers, from the runs
+    with the same labels carried over to `width` (see the module docstring). None when no run has
+    those labels under any protocol."""
     mine = [r for r in runs if r.labels == labels]
     if not mine:
         return None
-    same = _mean_by_width(mine)
-    carried = None if width in same else _carried_over(runs, width, labels, same)
+    place = (protocol, width)
+    same = _mean_by_place(mine)
+    here = {w: t for (p, w), t in same.items() if p == protocol}
+    carried = None if place in same else _carried_over(runs, place, labels, same)
     if carried is not None:
         per_fold, n_others, how = carried
         n_runs = len(mine) + n_others
-    else:
-        (per_fold, how), n_runs = _seconds_at(width, same), len(mine)
+    elif here:
+        (per_fold, how), n_runs = _seconds_at(width, here), sum(r.protocol == protocol for r in mine)
+    else:  # these labels never ran under this protocol: another protocol's time per fold
+        others = sorted({r.protocol for r in mine})
+        by_width = _mean_by_width(mine)
+        per_fold, how = _seconds_at(width, by_width)
+        how = f"per fold as under {', '.join(others)}" + (f", {how}" if how else "")
+        n_runs = len(mine)
     rounds = ceil(n_folds / max(1, min(workers, n_folds)))
     return Estimate(per_fold * rounds / 60, n_runs, how)
 
@@ -132,7 +159,7 @@ def describe(e: Estimate | None, workers: int) -> str:
     """The words after the plan, e.g. 'estimated 58.0 min (from 1 finished run(s) ...)'; seconds
     under a minute."""
     if e is None:
-        return "no estimate yet (no finished run of this model, protocol, profile and labels in the store)"
+        return "no estimate yet (no finished run of this model, profile and labels in the store)"
     source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
     if workers > 1:
         source += f"; {workers} fold workers"

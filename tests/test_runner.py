@@ -307,6 +307,9 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     runner.run(make_cfg("model=svm", "labeled_pct=50", "modality=force"), model_name="svm", progress_stream=out)
     assert "(800 features)" in out.getvalue()
     assert "from 2 finished run(s) in the store, at most: the time at 1,200 features" in out.getvalue()
+    out = io.StringIO()  # the protocol's first cell: the 6-fold runs' time per fold, said so
+    runner.run(make_cfg("model=svm", "labeled_pct=50", "protocol=loo"), model_name="svm", progress_stream=out)
+    assert "from 3 finished run(s) in the store, per fold as under kfold6" in out.getvalue()
 
 
 @pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),

@@ -86,3 +86,29 @@ def test_description_names_its_source():
         "estimated 58.0 min (from 1 finished run(s) in the store, scaled by width from 1,200 features; 2 fold workers)")
     assert describe(Estimate(3.0, 2), 1) == "estimated 3.0 min (from 2 finished run(s) in the store)"
     assert describe(Estimate(0.25, 1), 1) == "estimated 15 s (from 1 finished run(s) in the store)"
+
+
+def test_a_protocols_first_cell_at_new_labels_is_carried_over_by_another_protocols_ratio():
+    # Table 3 at 1 % with only its 4 % point run: the leave-one-object-out 4 % time times the
+    # 1 %/4 % ratio the 6-fold runs show at the same width.
+    runs = [FinishedRun(730.0, 1200, "4|None", "loo"), FinishedRun(670.0, 1200, "4|None", "kfold6"),
+            FinishedRun(620.0, 1200, "1|None", "kfold6")]
+    e = estimate(runs, 1200, "1|None", n_folds=6, protocol="loo")
+    assert e.minutes == pytest.approx(6 * 730.0 * 620.0 / 670.0 / 60)
+    assert e.n_runs == 3
+    assert e.how == "carried over from 4 % labeled at 1,200 features by the ratio they show under kfold6"
+
+
+def test_a_protocols_very_first_cell_takes_another_protocols_time_per_fold():
+    runs = [FinishedRun(600.0, 1200, "4|None", "kfold6"), FinishedRun(1800.0, 3632, "4|None", "kfold6")]
+    e = estimate(runs, 1200, "4|None", n_folds=6, protocol="loo")
+    assert e == Estimate(60.0, 2, "per fold as under kfold6")
+    wider = estimate(runs, 12032, "4|None", n_folds=1, protocol="loo")
+    assert wider.how == "per fold as under kfold6, scaled by width from 3,632 features"
+
+
+def test_the_protocols_own_runs_come_before_another_protocols():
+    runs = [FinishedRun(730.0, 1200, "4|None", "loo"), FinishedRun(100.0, 3632, "4|None", "kfold6")]
+    e = estimate(runs, 3632, "4|None", n_folds=1, protocol="loo")
+    assert e.how == "scaled by width from 1,200 features" and e.n_runs == 1
+    assert estimate(runs, 1200, "4|None", n_folds=1, protocol="loo") == Estimate(730.0 / 60, 1, "")
