@@ -315,9 +315,12 @@ class RestoreSummary:
     present: int = 0
     stale: list[str] = field(default_factory=list)
     invalid: list[str] = field(default_factory=list)
+    tables_added: int = 0  # present points told a table their published file names
 
     def line(self, folder: Path) -> str:
         parts = [f"{self.restored} restored", f"{self.present} already in the store"]
+        if self.tables_added:
+            parts.append(f"{self.tables_added} of those given a table their file names")
         if self.stale:
             parts.append(f"{len(self.stale)} made by other code or data (rerun)")
         if self.invalid:
@@ -364,6 +367,25 @@ def _log_histories(client, run_id: str, metrics: dict, metric_cls) -> None:
         client.log_batch(run_id, metrics=ms[i : i + 1000])
 
 
+def _merge_tables(store, run, path: Path) -> int:
+    """A point already in the store learns the tables its published file names (table 5's 4 s cell
+    reuses table 1's point: a store that measured it for table 1 alone would leave table 5's cell
+    empty); 1 if its tag changed. Only a valid file of the run's own key is believed (the key names
+    the code, so the file is current)."""
+    from mrbench import tracking
+
+    try:
+        entry = read_entry(path)
+    except PublishedError:
+        return 0
+    if entry.key != run.data.tags.get(tracking.KEY_TAG):
+        return 0
+    new = _tables_tag(entry.tags) - _tables_tag(run.data.tags)
+    for table in sorted(new):
+        store.add_table(run.info.run_id, int(table))
+    return int(bool(new))
+
+
 def restore(store, folder: Path, log=print) -> RestoreSummary:
     """Log every valid, current entry of `folder` not yet finished in `store` as a finished run."""
     folder = Path(folder)
@@ -371,10 +393,11 @@ def restore(store, folder: Path, log=print) -> RestoreSummary:
     files = sorted(folder.glob("*.json")) if folder.is_dir() else []
     if not files:
         return summary
-    finished = store.finished_keys([p.stem for p in files])
+    finished = store.finished_runs([p.stem for p in files])
     for path in files:
         if path.stem in finished:
             summary.present += 1
+            summary.tables_added += _merge_tables(store, finished[path.stem], path)
             continue
         try:
             entry = read_entry(path)

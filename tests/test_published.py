@@ -230,3 +230,24 @@ def test_a_table_that_reuses_a_published_point_is_added_to_its_file(points, tmp_
     MlflowStore().add_table(grid_points(f"sqlite:///{tmp_path}/other/mlruns/mlflow.db", "tags.model = 'svm'")[0].info.run_id, 6)
     assert published.export("smoke", "simulated", folder, log=lambda s: None) == 1
     assert json.loads((folder / f"{first[0].key}.json").read_text())["tags"]["tables"] == "2,4,6"
+
+
+def test_restore_gives_a_point_already_in_the_store_the_tables_its_file_names(points, tmp_path, monkeypatch):
+    # A store that measured table 1's fully labeled point for table 1 alone, restoring a file that
+    # also names table 5 (whose 4 s cell it is): the store's run learns table 5, once.
+    _, first = points
+    folder = tmp_path / "published"
+    _export(folder)
+    path = folder / f"{first[0].key}.json"
+    obj = json.loads(path.read_text())
+    obj["tags"]["tables"] = "2,5"
+    path.write_text(json.dumps(obj))
+    s = published.restore(MlflowStore(), folder, log=lambda s: None)
+    assert (s.restored, s.present, s.tables_added) == (0, 2, 1)
+    assert "1 of those given a table their file names" in s.line(folder)
+    assert MlflowClient().get_run(first[0].run_id).data.tags["tables"] == "2,5"
+    assert published.restore(MlflowStore(), folder, log=lambda s: None).tables_added == 0
+    obj["key"] = "0" * 24  # a file that is not this run's record is not believed
+    obj["tags"]["tables"] = "2,5,6"
+    path.write_text(json.dumps(obj))
+    assert published.restore(MlflowStore(), folder, log=lambda s: None).tables_added == 0
