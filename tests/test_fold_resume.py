@@ -12,6 +12,7 @@ from mrbench import fold_resume, runner
 from mrbench.evaluation import FoldRecord
 from mrbench.mlflow_store import KEPT_FROM_TAG, MlflowStore
 from mrbench.protocols import Fold
+from store_faults import after_store_call
 from stored_runs import grid_points
 
 
@@ -70,15 +71,8 @@ def test_a_fold_without_predictions_writes_no_file():
 
 # -- end to end in one process: the SVM on smoke's folds -----------------------------------
 
-def _interrupt_after_first_fold(monkeypatch):
-    real = MlflowStore.record_fold
-
-    def record_then_ctrl_c(self, *args, **kwargs):
-        real(self, *args, **kwargs)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(MlflowStore, "record_fold", record_then_ctrl_c)
-    return real
+def _ctrl_c():
+    raise KeyboardInterrupt
 
 
 def _fitted_folds(monkeypatch):
@@ -100,7 +94,7 @@ def _children(uri, run_id):
 
 
 def test_a_rerun_fits_only_the_folds_the_killed_attempt_left(store, make_cfg, monkeypatch):
-    real = _interrupt_after_first_fold(monkeypatch)
+    real = after_store_call(monkeypatch, "record_fold", _ctrl_c)  # the first fold is recorded, then Ctrl-C
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm", "fold_jobs=1", "force=true"), model_name="svm")
     monkeypatch.setattr(MlflowStore, "record_fold", real)
@@ -116,7 +110,7 @@ def test_a_rerun_fits_only_the_folds_the_killed_attempt_left(store, make_cfg, mo
 
 
 def test_a_tampered_fold_file_is_fitted_again(store, make_cfg, monkeypatch, tmp_path):
-    real = _interrupt_after_first_fold(monkeypatch)
+    real = after_store_call(monkeypatch, "record_fold", _ctrl_c)  # the first fold is recorded, then Ctrl-C
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm")
     monkeypatch.setattr(MlflowStore, "record_fold", real)

@@ -15,6 +15,7 @@ import pytest
 from mrbench import runner, tracking
 from mrbench.interrupts import Terminated, held_interrupts, terminate_as_interrupt
 from mrbench.mlflow_store import MlflowStore
+from store_faults import after_store_call
 from stored_runs import grid_points
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -62,20 +63,8 @@ def _only_point(store_uri):
     return run
 
 
-def _signal_inside(monkeypatch, method: str, send) -> None:
-    """`MlflowStore.<method>` does its work, then `send()` lands before the call returns."""
-    real = getattr(MlflowStore, method)
-
-    def then_signal(self, *args, **kwargs):
-        out = real(self, *args, **kwargs)
-        send()
-        return out
-
-    monkeypatch.setattr(MlflowStore, method, then_signal)
-
-
 def test_ctrl_c_during_the_claim_leaves_the_point_killed_as_interrupted(store, make_cfg, monkeypatch):
-    _signal_inside(monkeypatch, "claim", _ctrl_c)  # the run exists: a Ctrl-C before the claim returns
+    after_store_call(monkeypatch, "claim", _ctrl_c)  # the run exists: a Ctrl-C before the claim returns
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm"), model_name="svm")
     run = _only_point(store)
@@ -84,7 +73,7 @@ def test_ctrl_c_during_the_claim_leaves_the_point_killed_as_interrupted(store, m
 
 
 def test_ctrl_c_while_the_result_is_written_keeps_it_finished(store, make_cfg, monkeypatch):
-    _signal_inside(monkeypatch, "finish", _ctrl_c)
+    after_store_call(monkeypatch, "finish", _ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm"), model_name="svm")
     assert _only_point(store).info.status == "FINISHED", "a stored result was turned KILLED"
@@ -139,7 +128,7 @@ def test_a_held_sigterm_arrives_after_the_block(sigterm_raises):
 
 
 def test_sigterm_between_folds_leaves_the_point_killed_as_terminated(store, make_cfg, monkeypatch, sigterm_raises):
-    _signal_inside(monkeypatch, "record_fold", _kill)
+    after_store_call(monkeypatch, "record_fold", _kill)
     with pytest.raises(Terminated):
         runner.run(make_cfg("model=svm"), model_name="svm")
     run = _only_point(store)
