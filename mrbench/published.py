@@ -370,20 +370,21 @@ def _log_histories(client, run_id: str, metrics: dict, metric_cls) -> None:
 def _merge_tables(store, run, path: Path) -> int:
     """A point already in the store learns the tables its published file names (table 5's 4 s cell
     reuses table 1's point: a store that measured it for table 1 alone would leave table 5's cell
-    empty); 1 if its tag changed. Only a valid file of the run's own key is believed (the key names
-    the code, so the file is current)."""
-    from mrbench import tracking
-
+    empty); 1 if its tag changed. A file that names nothing new is left unchecked (nothing is taken
+    from it; `make tables` restores on every start); one that does is believed only if valid."""
     try:
-        entry = read_entry(path)
+        new = _tables_tag(json.loads(path.read_text())["tags"]) - _tables_tag(run.data.tags)
+    except (ValueError, OSError, TypeError, KeyError):
+        return 0
+    if not new:
+        return 0
+    try:
+        read_entry(path)  # its key equals its name, the run's key: the file is this run's record
     except PublishedError:
         return 0
-    if entry.key != run.data.tags.get(tracking.KEY_TAG):
-        return 0
-    new = _tables_tag(entry.tags) - _tables_tag(run.data.tags)
     for table in sorted(new):
         store.add_table(run.info.run_id, int(table))
-    return int(bool(new))
+    return 1
 
 
 def restore(store, folder: Path, log=print) -> RestoreSummary:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 from math import ceil
+from operator import attrgetter
 
 import numpy as np
 
@@ -85,13 +86,9 @@ def _seconds_at(width: int, by_width: dict[int, float]) -> tuple[float, str]:
     return s, f"interpolated between {known[i - 1]:,} and {known[i]:,} features"
 
 
-def _mean_by_width(runs: list[FinishedRun]) -> dict[int, float]:
-    return {w: float(np.mean([r.seconds_per_fold for r in runs if r.width == w])) for w in {r.width for r in runs}}
-
-
-def _mean_by_place(runs: list[FinishedRun]) -> dict[tuple[str, int], float]:
-    places = {r.place for r in runs}
-    return {p: float(np.mean([r.seconds_per_fold for r in runs if r.place == p])) for p in places}
+def _mean_by(runs: list[FinishedRun], where) -> dict:
+    """Mean seconds per fold for each value of `where(run)` (a width, or a place)."""
+    return {k: float(np.mean([r.seconds_per_fold for r in runs if where(r) == k])) for k in {where(r) for r in runs}}
 
 
 def _label_words(labels: str) -> str:
@@ -113,7 +110,7 @@ def _carried_over(runs: list[FinishedRun], place: tuple[str, int], labels: str,
     guesses, used, names, elsewhere = [], 0, [], set()
     for other in sorted({r.labels for r in runs} - {labels}, key=_label_order):
         theirs = [r for r in runs if r.labels == other]
-        by_place = _mean_by_place(theirs)
+        by_place = _mean_by(theirs, attrgetter("place"))
         shared = sorted(set(by_place) & set(same))
         if place not in by_place or not shared:
             continue
@@ -137,7 +134,7 @@ def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wor
     if not mine:
         return None
     place = (protocol, width)
-    same = _mean_by_place(mine)
+    same = _mean_by(mine, attrgetter("place"))
     here = {w: t for (p, w), t in same.items() if p == protocol}
     carried = None if place in same else _carried_over(runs, place, labels, same)
     if carried is not None:
@@ -147,7 +144,7 @@ def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wor
         (per_fold, how), n_runs = _seconds_at(width, here), sum(r.protocol == protocol for r in mine)
     else:  # these labels never ran under this protocol: another protocol's time per fold
         others = sorted({r.protocol for r in mine})
-        by_width = _mean_by_width(mine)
+        by_width = _mean_by(mine, attrgetter("width"))
         per_fold, how = _seconds_at(width, by_width)
         how = f"per fold as under {', '.join(others)}" + (f", {how}" if how else "")
         n_runs = len(mine)

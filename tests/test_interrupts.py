@@ -14,7 +14,6 @@ import pytest
 
 from mrbench import runner, tracking
 from mrbench.interrupts import Terminated, held_interrupts, terminate_as_interrupt
-from mrbench.mlflow_store import MlflowStore
 from store_faults import after_store_call
 from stored_runs import grid_points
 
