@@ -184,9 +184,6 @@ class MlflowStore:
             "and attributes.status = 'FINISHED'", run_view_type=ViewType.ACTIVE_ONLY, max_results=50000)
         return {r.data.tags[tracking.KEY_TAG]: r for r in runs if r.data.tags.get(tracking.KEY_TAG) in wanted}
 
-    def finished_keys(self, keys: list[str]) -> set[str]:
-        return set(self.finished_runs(keys))
-
     def finished_fold_times(self, tags: dict[str, str], max_runs: int = 200) -> list:
         """`time_estimate.FinishedRun`s (seconds per fold, feature width, labels) of finished runs
         with these tag values, for a first estimate of a grid point's time."""

@@ -52,8 +52,14 @@ class ResultsStore(Protocol):
         """The finished (or live running) run of `key`, if any; no side effects but closing
         runs whose process died."""
 
-    def finished_keys(self, keys: list[str]) -> set[str]:
-        """Which of `keys` have a finished run (one query, for skipping whole sweeps)."""
+    def finished_runs(self, keys: list[str]) -> dict:
+        """{key: its finished run (MLflow's `Run`: `.info.run_id`, `.data.tags`)} for those of
+        `keys` that have one, in one query (`make tables` skips finished sweeps, `published
+        restore` skips present points)."""
+
+    def finished_fold_times(self, tags: dict[str, str]) -> list:
+        """`time_estimate.FinishedRun`s of finished runs with these tag values (optional: a store
+        without it gives no first time estimate)."""
 
     def claim(self, key: str, name: str, tags: dict[str, str], params: dict[str, str],
               force: bool = False) -> Claim | Finished | Busy:
