@@ -28,13 +28,16 @@ class Progress:
     """Prints where a grid point is; `epoch_callback` plugs into the neural models' fit."""
 
     def __init__(self, label: str, n_folds: int, stream=None, interactive: bool | None = None,
-                 numbers: list[int] | None = None, total: int | None = None):
+                 numbers: list[int] | None = None, total: int | None = None, stacked: bool = False):
         """`n_folds` folds to fit now; `numbers` (1-based) and `total` name them among all the
-        point's folds when some were kept from an earlier attempt (fold 3/3 fitted, 1-2 kept)."""
+        point's folds when some were kept from an earlier attempt (fold 3/3 fitted, 1-2 kept).
+        `stacked`: the folds train together as one stacked model (`batch_folds`), so each epoch
+        advances all of them and the ETA must not count them one after the other."""
         self.label = label
         self.n_folds = n_folds
         self.numbers = list(numbers) if numbers is not None else list(range(1, n_folds + 1))
         self.total = n_folds if total is None else total
+        self.stacked = bool(stacked) and n_folds > 1
         self.stream = stream or sys.stderr
         self.interactive = self.stream.isatty() if interactive is None else interactive
         self.fold = 0
@@ -50,10 +53,16 @@ class Progress:
     def _fold_name(self, k: int) -> str:
         return f"fold {self.numbers[k]}/{self.total}"
 
+    def _epoch_name(self) -> str:
+        if self.stacked:
+            return f"folds {','.join(map(str, self.numbers))}/{self.total} stacked"
+        return self._fold_name(self.fold)
+
     def start(self) -> None:
         kept = self.total - self.n_folds
         self._write(f"{self.prefix}{self.label}: {self.total} fold(s)"
-                    + (f", {kept} kept from an earlier attempt, {self.n_folds} to fit" if kept else ""))
+                    + (f", {kept} kept from an earlier attempt, {self.n_folds} to fit" if kept else "")
+                    + (f", {self.n_folds} trained together as one stacked model" if self.stacked else ""))
 
     def kept_fold(self, number: int, accuracy: float, run_id: str) -> None:
         self._write(f"{self.prefix}fold {number}/{self.total} accuracy {100 * accuracy:.1f} % "
@@ -66,15 +75,19 @@ class Progress:
     def epoch_callback(self, epoch: int, n_epochs: int, logs: dict | None = None) -> None:
         """Called by a model after each epoch (1-based `epoch`)."""
         now = time.perf_counter()
-        done_folds = self.fold + epoch / n_epochs
         elapsed = now - self.t0
-        eta = elapsed / done_folds * (self.n_folds - done_folds) if done_folds else 0.0
+        if self.stacked:  # every fold is at this epoch
+            done = epoch / n_epochs
+            eta = elapsed / done * (1.0 - done) if done else 0.0
+        else:
+            done_folds = self.fold + epoch / n_epochs
+            eta = elapsed / done_folds * (self.n_folds - done_folds) if done_folds else 0.0
         width = 24
         filled = int(width * epoch / n_epochs)
         extra = ""
         if logs:
             extra = " " + " ".join(f"{k}={v:.3g}" for k, v in logs.items() if isinstance(v, float))
-        line = (f"{self.prefix}{self._fold_name(self.fold)} epoch {epoch}/{n_epochs} "
+        line = (f"{self.prefix}{self._epoch_name()} epoch {epoch}/{n_epochs} "
                 f"[{'#' * filled}{'.' * (width - filled)}] ETA {_fmt(eta)}{extra}")
         if self.interactive:
             self._write("\r" + line[:150].ljust(150), end="")
@@ -92,7 +105,8 @@ class Progress:
         """`seconds`: the fold's own time where it ran beside others (else since start_fold)."""
         now = time.perf_counter()
         done = self.fold + 1
-        eta = (now - self.t0) / done * (self.n_folds - done)
+        # Stacked folds finished training together: only their predictions are left.
+        eta = 0.0 if self.stacked else (now - self.t0) / done * (self.n_folds - done)
         took = now - self._fold_t0 if seconds is None else seconds
         self._write(f"{self.prefix}{self._fold_name(self.fold)} accuracy {100 * accuracy:.1f} % "
                     f"({took:.1f} s, ETA {_fmt(eta)})")

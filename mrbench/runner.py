@@ -263,7 +263,7 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
     jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(todo))
     _say(progress_stream, _plan(cfg, model_name, len(todo), X.shape[1], jobs, store))
     progress = Progress(claim.name, len(todo), stream=progress_stream, numbers=[number[f.index] for f in todo],
-                        total=len(folds))
+                        total=len(folds), stacked=batch)
     progress.start()
     records = []
 
@@ -286,7 +286,7 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
             seconds = False
         for rec in fold_records:
             record(rec)
-            progress.end_fold(rec.accuracy, rec.fit_time + rec.predict_time if seconds else None)
+            progress.end_fold(rec.accuracy, rec.fit_time + rec.predict_time if seconds or batch else None)
     except Exception as exc:
         exc.mrbench_records = records  # the folds that did finish, for the failure's summary
         raise

@@ -177,6 +177,40 @@ def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, ma
         assert np.array_equal(np.sort(rows), fold.train)
 
 
+def test_stacked_folds_progress_names_them_together(store, make_cfg):
+    """Stacked folds print one epoch line for all of them (not `fold 1/2` for both) and each
+    fold's time is its share of the stacked fit, not the few milliseconds of its predictions."""
+    import io
+    import re
+
+    out = io.StringIO()
+    cfg = make_cfg("model=gan", "batch_folds=true", "labeled_pct=50", "profile.model_params.gan.epochs=2")
+    res = runner.run(cfg, model_name="gan", progress_stream=out)
+    assert res.status == "FINISHED"
+    log = out.getvalue()
+    assert "2 fold(s), 2 trained together as one stacked model" in log, log
+    assert re.search(r"folds 1,2/2 stacked epoch 2/2 \[#+\] ETA 00:00", log), log
+    assert not re.search(r"fold \d/2 epoch", log), log
+    times = [float(t) for t in re.findall(r"fold \d/2 accuracy [\d.]+ % \(([\d.]+) s, ETA 00:00\)", log)]
+    assert len(times) == 2 and abs(times[0] - times[1]) < 0.5, log
+    assert all(t > 0.05 for t in times), log
+
+
+def test_stacked_progress_eta_counts_the_folds_once(monkeypatch):
+    """Three stacked folds a quarter through: the ETA is 3x the elapsed time, not 11x (as it
+    read when the folds were counted one after the other)."""
+    import io
+
+    from mrbench import progress as progress_mod
+
+    clock = iter([0.0])  # the start; every later reading is 100 s on
+    monkeypatch.setattr(progress_mod.time, "perf_counter", lambda: next(clock, 100.0))
+    out = io.StringIO()
+    p = progress_mod.Progress("T1 gan", 3, stream=out, interactive=False, stacked=True)
+    p.epoch_callback(25, 100)
+    assert out.getvalue().strip() == "folds 1,2,3/3 stacked epoch 25/100 [######..................] ETA 05:00"
+
+
 def test_table6_epoch_length_is_an_explicit_config_value(make_cfg):
     """Table 6 sets the GAN's `iterations_per_epoch` in its experiment file: floor(training
     fold / batch), the training fold being 5/6 of the data, with the profile's batch size."""
