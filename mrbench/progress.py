@@ -76,12 +76,9 @@ class Progress:
         """Called by a model after each epoch (1-based `epoch`)."""
         now = time.perf_counter()
         elapsed = now - self.t0
-        if self.stacked:  # every fold is at this epoch
-            done = epoch / n_epochs
-            eta = elapsed / done * (1.0 - done) if done else 0.0
-        else:
-            done_folds = self.fold + epoch / n_epochs
-            eta = elapsed / done_folds * (self.n_folds - done_folds) if done_folds else 0.0
+        # Work done and to do, in folds' worth; stacked folds all stand at this epoch, as one fit.
+        done, whole = (epoch / n_epochs, 1) if self.stacked else (self.fold + epoch / n_epochs, self.n_folds)
+        eta = elapsed / done * (whole - done) if done else 0.0
         width = 24
         filled = int(width * epoch / n_epochs)
         extra = ""
