@@ -19,7 +19,7 @@ force: false                # rerun even if the store holds a finished run with 
 device: auto                # cpu | cuda | auto, for models that take it
 batch_folds: auto           # train all folds as one stacked model where the model offers it (auto: on a GPU, or where make bench measured it faster on this CPU)
 threads: null               # torch threads for this process (null: the idle cores, capped by what make bench found useful)
-fold_jobs: auto             # processes fitting folds in parallel for CPU baselines (auto: one per core; 1: serial)
+fold_jobs: auto             # processes fitting folds in parallel for CPU baselines (auto: one per core on data of 1,000 touches or more, else serial; 1: serial)
 stale_hours: 12             # a RUNNING run from another host with no heartbeat for this long is dead
 experiment_name: mrbench    # MLflow experiment
 cache_dir: .cache/mrbench   # feature cache (keyed by data fingerprint, windows and modality set)
@@ -33,4 +33,4 @@ hydra:
     chdir: false
   callbacks:
     store:
-      _target_: mrbench.tracking.StoreCallback
+      _target_: mrbench.store_callback.StoreCallback

@@ -111,7 +111,6 @@ def register() -> None:
 def validate(cfg: DictConfig) -> None:
     """Reject values that cannot produce a result, before any data is loaded or model trained."""
     from mrbench.features import MODALITIES
-    from mrbench.protocols import PROTOCOLS
 
     p = cfg.labeled_pct
     if not (0 < p <= 100):
@@ -130,6 +129,8 @@ def validate(cfg: DictConfig) -> None:
         )
     if cfg.modality.name not in MODALITIES:
         raise ConfigError(f"unknown modality set {cfg.modality.name!r}; choose one of {', '.join(MODALITIES)}")
+    from mrbench.protocols import PROTOCOLS  # imports scikit-learn: after the checks that need nothing
+
     if cfg.protocol.name not in PROTOCOLS:
         raise ConfigError(f"unknown protocol {cfg.protocol.name!r}; choose one of {', '.join(PROTOCOLS)}")
     if cfg.data.source not in ("simulated", "mreo"):

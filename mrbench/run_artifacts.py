@@ -13,8 +13,10 @@ from mrbench.evaluation import FoldRecord
 
 
 def write(folder: Path, cfg: DictConfig, title: str, records: list[FoldRecord], y: np.ndarray,
-          groups: np.ndarray) -> list[Path]:
-    """Write the artifacts of one grid point into `folder`; return their paths."""
+          groups: np.ndarray, picture: bool = True) -> list[Path]:
+    """Write the artifacts of one grid point into `folder`; return their paths. The picture is
+    for people browsing MLflow (the report reads the CSVs); drawing it is most of the cost, so a
+    caller writing hundreds of synthetic runs may leave it out."""
     from mrbench.data.materials import MATERIALS
 
     folder = Path(folder)
@@ -31,6 +33,9 @@ def write(folder: Path, cfg: DictConfig, title: str, records: list[FoldRecord], 
     names = list(MATERIALS)[:n_classes]
     cm = confusion_matrix(preds.y_true, preds.y_pred, labels=list(range(n_classes)))
     pd.DataFrame(cm, index=names, columns=names).to_csv(folder / "confusion.csv")
+    tables = [*paths, folder / "predictions.csv", folder / "confusion.csv"]
+    if not picture:
+        return tables
     import matplotlib.pyplot as plt
 
     from mrbench.plots import confusion_figure
@@ -38,4 +43,4 @@ def write(folder: Path, cfg: DictConfig, title: str, records: list[FoldRecord], 
     fig = confusion_figure(cm, names, title=title)
     fig.savefig(folder / "confusion.png", dpi=100, bbox_inches="tight")
     plt.close(fig)
-    return [*paths, folder / "predictions.csv", folder / "confusion.csv", folder / "confusion.png"]
+    return [*tables, folder / "confusion.png"]

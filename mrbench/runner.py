@@ -30,6 +30,11 @@ from mrbench.protocols import make_folds
 from mrbench.interrupts import held_interrupts, recorded_reason
 from mrbench.results_store import Busy, Claim, Finished
 
+# `fold_jobs=auto` fits folds in a process pool only on data of at least this many touches: a
+# worker's start-up (torch, scikit-learn, MLflow imported afresh, 5-15 s on 2 cores) costs more than
+# the folds of a smaller set (the smoke profile's 72 touches fit in a fraction of a second each).
+POOL_MIN_TOUCHES = 1000
+
 # Config keys that do not change a result: they are left out of the cache key.
 _NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs",
                "stale_hours", "batch_folds")
@@ -261,6 +266,8 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
     todo = [f for f in folds if f.index not in kept]
     batch = batching_applies(probe, cfg.batch_folds, cfg.device, todo)
     jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(todo))
+    if jobs > 1 and str(cfg.fold_jobs) == "auto" and len(y) < POOL_MIN_TOUCHES:
+        jobs = 1  # each pool worker is a fresh interpreter: seconds of imports for folds that fit in less
     _say(progress_stream, _plan(cfg, model_name, len(todo), X.shape[1], jobs, store))
     progress = Progress(claim.name, len(todo), stream=progress_stream, numbers=[number[f.index] for f in todo],
                         total=len(folds), stacked=batch)

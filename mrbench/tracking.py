@@ -2,7 +2,7 @@
 
 Designed around three MLflow 3.x traps seen on this machine:
 - two processes creating a fresh SQLite store at once corrupt it -> the store is initialised
-  once, under a file lock, before any worker starts (`StoreCallback`, `init_store`);
+  once, under a file lock, before any worker starts (`mrbench.store_callback`, `init_store`);
 - workers racing to create an experiment can land runs in "Default" -> the experiment is
   created up front and its id handed to workers (`MRBENCH_EXPERIMENT_ID`), runs are created
   with an explicit experiment id;
@@ -19,13 +19,10 @@ import os
 import socket
 import time
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Iterable
 
 from mlflow.entities import Metric, Param, RunStatus, ViewType
 from mlflow.tracking import MlflowClient
-from omegaconf import DictConfig, OmegaConf
-
-from hydra.experimental.callback import Callback
 
 RUN_KIND_TAG = "mrbench.run_kind"
 KEY_TAG = "mrbench.key"
@@ -145,60 +142,6 @@ def read_outcomes(sweep_dir: str | os.PathLike) -> list[dict]:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
-class StoreCallback(Callback):
-    """Hydra callback run in the launching process: check the store and create the experiment
-    once, before any job (local or remote worker) touches them; at a sweep's end, one line
-    per failed grid point and a non-zero exit if there was any."""
-
-    def _prepare(self, config: DictConfig) -> None:
-        import sys
-
-        from mrbench.mlflow_store import MlflowStore
-        from mrbench.results_store import StoreError
-
-        exp_name = OmegaConf.select(config, "experiment_name") or "mrbench"
-        store = MlflowStore(exp_name, float(OmegaConf.select(config, "stale_hours") or 12))
-        try:
-            store.check()
-        except StoreError as exc:
-            print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
-            raise SystemExit(2) from None
-        os.environ[EXPERIMENT_ENV] = store.experiment_id
-
-    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        import sys
-
-        from mrbench.config import ConfigError, validate
-
-        try:  # a bad value stops before the store is even opened
-            validate(config)
-        except ConfigError as exc:
-            print(f"mrbench: error: {exc}", file=sys.stderr, flush=True)
-            raise SystemExit(2) from None
-        self._prepare(config)
-
-    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from mrbench.grid import count_jobs
-
-        self._prepare(config)
-        params = OmegaConf.to_container(config.hydra.sweeper.params or {}, resolve=False)
-        os.environ[GRID_TOTAL_ENV] = str(count_jobs(params, list(config.hydra.overrides.task)))
-
-    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        import sys
-
-        outcomes = read_outcomes(config.hydra.sweep.dir)
-        failed = [o for o in outcomes if o.get("status") == "FAILED"]
-        counts = {s: sum(o.get("status") == s for o in outcomes) for s in ("ran", "skipped", "busy", "FAILED")}
-        print(f"mrbench: sweep done: {counts['ran']} ran, {counts['skipped']} already finished, "
-              f"{counts['busy']} running elsewhere, {counts['FAILED']} failed", file=sys.stderr, flush=True)
-        for o in failed:
-            print(f"mrbench: FAILED {o.get('name')} [key {o.get('key') or '-'}]: {o.get('reason')}", file=sys.stderr,
-                  flush=True)
-        if failed:
-            raise SystemExit(1)
 
 
 def flatten(d: dict, prefix: str = "") -> dict[str, str]:
@@ -327,7 +270,7 @@ def mark_killed(run, reason: str) -> None:
 
 
 __all__ = [
-    "RunStatus", "init_store", "experiment_id", "tracking_uri", "client", "StoreCallback",
+    "RunStatus", "init_store", "experiment_id", "tracking_uri", "client",
     "flatten", "log_params", "log_metrics", "start_run", "end_run", "find_runs",
     "is_orphaned", "mark_killed", "record_outcome", "read_outcomes",
 ]

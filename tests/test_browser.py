@@ -84,8 +84,11 @@ def ui_page():
     if not Path(CHROMIUM).exists():
         pytest.fail(f"{CHROMIUM} is missing: `make browser` installs Debian's chromium "
                     "(apt-get install chromium); the test never downloads a browser")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
 
+    # `expect` waits 5 s by default, not the page's timeout: on a loaded 2-core machine MLflow's UI
+    # took longer than that to draw its runs table (the runs were there; the assertion gave up).
+    expect.set_options(timeout=60_000)
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         try:

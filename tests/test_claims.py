@@ -41,7 +41,10 @@ def _starter(uri: str, barrier, results, worker: int) -> None:
 
 
 def _race(uri: str) -> Counter:
-    ctx = mp.get_context("spawn")
+    # Fresh processes, as separate workers are, forked from a server that imported MLflow once:
+    # eight spawned interpreters importing it each took most of this test's minute on 2 cores.
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["mrbench.mlflow_store", "mrbench.tracking", "mrbench.results_store"])
     barrier, results = ctx.Barrier(STARTERS), ctx.Queue()
     procs = [ctx.Process(target=_starter, args=(uri, barrier, results, w)) for w in range(STARTERS)]
     for p in procs:

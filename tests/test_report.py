@@ -1,8 +1,8 @@
 """The report compiled from a store written the way the runner writes it.
 
 `log_grid_point` writes one grid point through the runner's own writers (`MlflowStore`'s
-claim, per-fold records and finish; `run_artifacts.write` for the files), without the data
-layer or a model. The module's store holds
+claim, per-fold records and finish; `run_artifacts.write` for the files, all but the confusion
+picture), without the data layer or a model. The module's store holds
 every cell of the paper's six tables on small data, except a few left out on purpose, plus
 a superseded rerun, a FAILED and a RUNNING run, an extra baseline and another profile.
 """
@@ -90,7 +90,7 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
     accs = [r.accuracy for r in records]
     with tempfile.TemporaryDirectory() as tmp:
         files = run_artifacts.write(Path(tmp), OmegaConf.create(cfg), name, records, np.concatenate(ys),
-                                    np.concatenate(groups))
+                                    np.concatenate(groups), picture=False)  # the report reads the CSVs
         store.finish(claim, {"accuracy_mean": np.mean(accs), "accuracy_std": np.std(accs), "n_folds": len(accs),
                              "fit_time_mean": 0.1, "predict_time_mean": 0.01, "wall_time": 0.5 * len(accs)}, files)
     return claim.run_id

@@ -1,6 +1,8 @@
 """One grid point end to end on tiny simulated data: folds, fit/predict, MLflow, the cache."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from mlflow.entities import ViewType
@@ -360,6 +362,29 @@ def test_bf16_on_a_cpu_without_bf16_matmuls_is_flagged_before_training(store, ma
     assert ("no bf16 matmul instructions" in text) is warned
     if warned:
         assert "use model.precision=float32" in text
+
+
+def test_auto_fold_jobs_uses_a_process_pool_only_on_data_big_enough_to_pay_for_it(store, make_cfg, monkeypatch):
+    """A pool worker starts a fresh interpreter (seconds of imports): on the smoke profile's 72
+    touches `fold_jobs=auto` fits the folds here; at or above `POOL_MIN_TOUCHES` in a pool, and
+    an explicit `fold_jobs=2` always gets one."""
+    from mrbench import evaluation
+
+    pools = []
+
+    def fake_pool(make_estimator, X, y, folds, jobs, progress):
+        pools.append(jobs)
+        return evaluation.evaluate(make_estimator, X, y, folds, progress=progress)
+
+    monkeypatch.setattr(runner, "_folds_in_workers", fake_pool)
+    first = runner.run(make_cfg("model=svm", "labeled_pct=50"), model_name="svm")
+    assert pools == [] and len(first.accuracies) == 2
+    runner.run(make_cfg("model=svm", "labeled_pct=50", "fold_jobs=2", "force=true"), model_name="svm")
+    assert pools == [2]
+    monkeypatch.setattr(runner, "POOL_MIN_TOUCHES", 72)
+    again = runner.run(make_cfg("model=svm", "labeled_pct=50", "force=true"), model_name="svm")
+    assert pools == ([2, 2] if (os.cpu_count() or 1) >= 2 else [2])  # auto: one worker per core, 2 folds
+    assert again.accuracies == first.accuracies  # the route never changes a number
 
 
 def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tmp_path):

@@ -243,8 +243,10 @@ def _tree(pgid):
     return out
 
 
-def test_authenticated_server_refuses_anonymous_and_takes_a_worker(auth_env, tmp_path):
+def test_authenticated_server_refuses_anonymous_and_takes_a_worker(auth_env, tmp_path, empty_store_file):
     marker = "storemarker-7f3a"  # stands in for a database password in the store URI
+    (tmp_path / marker).mkdir()
+    shutil.copy(empty_store_file, tmp_path / marker / "mlflow.db")  # migrated once per session, not per server
     store = f"sqlite:///{tmp_path / marker / 'mlflow.db'}"
     auth = ui.auth_setup()
     with ui.start("server", store=store, port=0, auth=auth, timeout=180,

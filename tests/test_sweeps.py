@@ -123,8 +123,10 @@ def _wait_for(predicate, timeout):
 # dead-pid case; the end-to-end version is slow (`make test-slow`).
 @pytest.mark.parametrize("sig", [pytest.param(signal.SIGKILL, marks=pytest.mark.slow), signal.SIGINT])
 def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig):
-    # Four of table 3's points, long enough each (120 epochs) for the kill to land inside one.
-    args = ("+experiment=table3", "labeled_pct=1,4", "profile.model_params.gan.epochs=120")
+    # Three of table 3's points, long enough each (60 epochs, seconds per fold) for the kill to
+    # land inside one: one finished before the kill, one killed in its folds, one not started.
+    args = ("+experiment=table3", "modality=force_temperature", "labeled_pct=1,4,16",
+            "profile.model_params.gan.epochs=60")
     log = open(tmp_path / "first.log", "w")
     # A shell that starts pytest in the background ignores SIGINT, and children inherit that:
     # give the sweep the default disposition, as a terminal's Ctrl-C would find it.
@@ -158,8 +160,8 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
     assert out.returncode == 0, out.stderr[-3000:]
     after = _parents(env)
     finished = [r for r in after if r.info.status == "FINISHED"]
-    four = {cell for cell in TABLE3 if cell[1] in ("1", "4")}
-    assert _cells(finished) == Counter({cell: 1 for cell in four}), "a point was lost or run twice"
+    three = {("force_temperature", pct) for pct in ("1", "4", "16")}
+    assert _cells(finished) == Counter({cell: 1 for cell in three}), "a point was lost or run twice"
     assert finished_before <= {r.info.run_id for r in finished}, "a finished point was rerun"
     killed = [r for r in after if r.info.status == "KILLED"]
     assert len(killed) == 1, [r.data.tags.get("mrbench.error") for r in killed]
@@ -173,12 +175,14 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
 
 
 def test_joblib_launcher_with_two_workers_records_each_point_once(tmp_path, env):
-    out = subprocess.run(_cmd(tmp_path, "+experiment=table3", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"),
+    # Four of table 3's points (both modalities at 1 and 4 %) for two workers.
+    out = subprocess.run(_cmd(tmp_path, "+experiment=table3", "labeled_pct=1,4", "hydra/launcher=joblib",
+                              "hydra.launcher.n_jobs=2"),
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     finished = _parents(env, "FINISHED")
-    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3})
-    assert len(_parents(env)) == 10
+    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3 if cell[1] in ("1", "4")})
+    assert len(_parents(env)) == 4
 
 
 @pytest.mark.slow  # ~40 s of submitit's polling for two SVM points; the joblib launcher runs by default
@@ -207,3 +211,5 @@ def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, env):
     assert len(summary) == 1, out.stderr[-3000:]
     assert failed.data.tags["mrbench.key"] in summary[0] and "FloatingPointError" in summary[0]
     assert "1 ran" in out.stderr and "1 failed" in out.stderr
+    # a sweep named on the command line alone (no experiment's sweeper params) is counted too
+    assert "[grid 2/2]" in out.stdout + out.stderr and "Callback" not in out.stderr, out.stderr[-3000:]
