@@ -1,6 +1,8 @@
-"""Every bad input on the issue's list, through the real command line: the exit status, a
-message that names the problem and the fix, and a results store left byte for byte as it was
-(it already holds a finished grid point)."""
+"""Every bad input on the issue's list: the exit status, a message that names the problem and
+the fix, and a results store left byte for byte as it was (it already holds a finished grid
+point). Through the real command line, except the malformed-file cases below `CLI_FILE_CASES`:
+those run `runner.run`, the call the command line makes, in this process (each is a data-layer
+error the command line prints the same way; an interpreter per case cost ~10 s of imports)."""
 from __future__ import annotations
 
 import hashlib
@@ -81,6 +83,10 @@ CASES = [
 ]
 
 
+# Malformed-file cases that still go through a fresh interpreter and the command line.
+CLI_FILE_CASES = ("empty folder", "pickle that runs code")
+
+
 @pytest.fixture(scope="module")
 def filled_store(tmp_path_factory, empty_store_file):
     """A store holding one finished grid point, and a snapshot of every byte in it."""
@@ -112,8 +118,9 @@ def _snapshot(tmp: Path) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("name, given, status, problem, fix", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_is_refused_with_problem_and_fix_and_the_store_untouched(filled_store, tmp_path, name, given,
-                                                                           status, problem, fix):
+def test_bad_input_is_refused_with_problem_and_fix_and_the_store_untouched(filled_store, tmp_path, make_cfg,
+                                                                           monkeypatch, name, given, status,
+                                                                           problem, fix):
     import subprocess
 
     marker = tmp_path / "code_ran"
@@ -125,6 +132,12 @@ def test_bad_input_is_refused_with_problem_and_fix_and_the_store_untouched(fille
     else:
         overrides = given
     before = _snapshot(filled_store)
+    if isinstance(given, str) and given not in CLI_FILE_CASES:
+        message = _refused_in_process(filled_store, make_cfg, monkeypatch, overrides)
+        assert problem.lower() in message.lower() and fix.lower() in message.lower(), message
+        assert _snapshot(filled_store) == before, "the store changed"
+        assert not marker.exists(), "a data file ran code"
+        return
     r = subprocess.run([sys.executable, "-m", "mrbench", "profile=smoke", "model=svm",
                         f"cache_dir={filled_store}/cache", f"hydra.run.dir={tmp_path}/out", *overrides],
                        cwd=Path(__file__).resolve().parent.parent, env=_env(filled_store), capture_output=True,
@@ -134,3 +147,18 @@ def test_bad_input_is_refused_with_problem_and_fix_and_the_store_untouched(fille
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
     assert _snapshot(filled_store) == before, "the store changed"
     assert not marker.exists(), "a data file ran code"
+
+
+def _refused_in_process(store_home: Path, make_cfg, monkeypatch, overrides: list[str]) -> str:
+    """What the command line would print after `mrbench: error:`: the run must raise one of the
+    errors it turns into that line and exit status 2 (`mrbench.__main__._user_errors`)."""
+    from mrbench import runner
+    from mrbench.__main__ import _user_errors
+
+    for k, v in _env(store_home).items():
+        monkeypatch.setenv(k, v)
+    monkeypatch.delenv("MRBENCH_EXPERIMENT_ID", raising=False)
+    with pytest.raises(Exception) as caught:
+        runner.run(make_cfg("model=svm", *overrides), model_name="svm")
+    assert isinstance(caught.value, _user_errors()), f"{type(caught.value).__name__}: {caught.value}"
+    return str(caught.value)
