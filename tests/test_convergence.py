@@ -102,9 +102,8 @@ def test_check_reads_the_profile_and_the_csv(tmp_path):
     assert not ok and text.startswith("FAIL gan a")
 
 
-def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch, fresh_store):
+    fresh_store(tmp_path, monkeypatch)  # the default store's path, migrated once per session
     out = tmp_path / "study"
     args = ["run", "--out", str(out), "--cells", "ft_kfold_4", "ft_pool_960", "--workers", "2", "--fresh",
             "--set", *SMOKE]

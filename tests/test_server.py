@@ -7,6 +7,7 @@ SLURM jobs would be), must record every grid point exactly once, in the mrbench 
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -22,9 +23,12 @@ GRID = {"modality": ["force", "temperature"], "labeled_pct": ["4", "100"]}
 
 
 @pytest.fixture
-def ui_home(tmp_path, monkeypatch):
-    """A project folder in tmp_path whose default store `make server` opens; no
-    MLFLOW_TRACKING_URI, as in a fresh shell."""
+def ui_home(tmp_path, monkeypatch, empty_store_file):
+    """A project folder in tmp_path whose default store `make server` opens (already migrated, as
+    after a first `make tables`: a copy of the session's template); no MLFLOW_TRACKING_URI, as in
+    a fresh shell."""
+    (tmp_path / "mlruns").mkdir()
+    shutil.copy(empty_store_file, tmp_path / "mlruns" / "mlflow.db")
     monkeypatch.setenv("MRBENCH_HOME", str(tmp_path))
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     monkeypatch.delenv(tracking.EXPERIMENT_ENV, raising=False)
@@ -120,7 +124,6 @@ def test_postgresql_store_without_its_driver_says_what_to_install(ui_home):
 # ---------------------------------------------------------------- authentication
 import json  # noqa: E402
 import re  # noqa: E402
-import shutil  # noqa: E402
 import stat  # noqa: E402
 import urllib.error  # noqa: E402
 import urllib.request  # noqa: E402
