@@ -19,17 +19,6 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
 
-# `make test` runs two xdist workers with `--dist loadfile`, which hands out whole files in
-# collection order: the files that take a minute or more on a 2-core machine go first (longest
-# first), so that neither worker is left running one of them alone at the end while the other idles.
-LONG_FILES = ("test_sweeps.py", "test_server.py", "test_gan.py", "test_report.py", "test_bad_inputs.py",
-              "test_runner.py", "test_bench.py", "test_convergence.py", "test_readme_results.py", "test_browser.py")
-
-
-def pytest_collection_modifyitems(config, items):
-    rank = {name: i for i, name in enumerate(LONG_FILES)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
-
 
 @pytest.fixture(autouse=True, scope="session")
 def _one_torch_thread():

@@ -42,6 +42,17 @@ def test_impossible_values_are_refused_before_work(tmp_path, override, message):
     assert not (tmp_path / "mlflow.db").exists(), "a refused config still opened (created) the store"
 
 
+def test_a_refused_value_is_answered_before_mlflow_and_scikit_learn_are_imported(tmp_path):
+    """Imports are most of a refused command's time (6 s -> 2 s on a 2-core Skylake)."""
+    env = dict(os.environ, MRBENCH_HOME=str(tmp_path), MLFLOW_TRACKING_URI=f"sqlite:///{tmp_path}/mlflow.db")
+    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "mrbench", f"hydra.run.dir={tmp_path}/out",
+                        "labeled_pct=0"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "labeled_pct=0.0 is out of range" in r.stderr, r.stderr[-2000:]
+    imported = {line.rsplit("|", 1)[1].strip() for line in r.stderr.splitlines() if line.startswith("import time:")}
+    heavy = imported & {"mlflow", "sklearn", "torch"}
+    assert "hydra" in imported and not heavy, sorted(heavy)
+
+
 def test_wrong_type_names_the_valid_form(tmp_path):
     r = _mrbench(tmp_path, "labeled_pct=abc")
     assert r.returncode == 2
