@@ -29,7 +29,9 @@ def compile_published(profile: str, source: str, out: Path):
     from mrbench.mlflow_store import MlflowStore
     from mrbench.report import compile_report
 
-    summary = published.restore(MlflowStore(), published.folder_for(profile, source), log=lambda s: None)
+    # Without the epoch curves: the report never reads them, and they are over half the restore.
+    summary = published.restore(MlflowStore(), published.folder_for(profile, source), log=lambda s: None,
+                                curves=False)
     paths = compile_report(out=out, profile=profile, source=source, log_to_mlflow=False, make_figures=False)
     return summary, paths
 

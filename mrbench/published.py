@@ -328,7 +328,7 @@ class RestoreSummary:
         return f"published results {folder}: " + ", ".join(parts)
 
 
-def _log_entry(store, entry: Entry, origin: str) -> None:
+def _log_entry(store, entry: Entry, origin: str, curves: bool = True) -> None:
     from mlflow.entities import Metric
 
     from mrbench import tracking
@@ -345,7 +345,9 @@ def _log_entry(store, entry: Entry, origin: str) -> None:
         for f in entry.folds:
             child = tracking.start_run(store.experiment_id, f["run_name"], {**f["tags"], RESTORED_TAG: origin},
                                        parent_id=found.run_id)
-            _log_histories(c, child, f["metrics"], Metric)
+            metrics = f["metrics"] if curves else {k: v for k, v in f["metrics"].items()
+                                                   if not k.startswith(tracking.CURVE_PREFIX)}
+            _log_histories(c, child, metrics, Metric)
             tracking.end_run(child)
         _log_histories(c, found.run_id, entry.metrics, Metric)
         with tempfile.TemporaryDirectory() as tmp:
@@ -387,8 +389,10 @@ def _merge_tables(store, run, path: Path) -> int:
     return 1
 
 
-def restore(store, folder: Path, log=print) -> RestoreSummary:
-    """Log every valid, current entry of `folder` not yet finished in `store` as a finished run."""
+def restore(store, folder: Path, log=print, curves: bool = True) -> RestoreSummary:
+    """Log every valid, current entry of `folder` not yet finished in `store` as a finished run.
+    `curves=False` leaves out the fold runs' per-epoch curves (`curve.*`, over half the restore's
+    time): for a throw-away store that only the report reads, which never reads them."""
     folder = Path(folder)
     summary = RestoreSummary()
     files = sorted(folder.glob("*.json")) if folder.is_dir() else []
@@ -410,7 +414,7 @@ def restore(store, folder: Path, log=print) -> RestoreSummary:
             summary.stale.append(f"{path.name} ({entry.run_name}): {why}")
             continue
         try:
-            _log_entry(store, entry, f"{folder.name}/{path.name}")
+            _log_entry(store, entry, f"{folder.name}/{path.name}", curves)
         except FileExistsError:
             summary.present += 1
             continue

@@ -30,6 +30,7 @@ ERROR_TAG = "mrbench.error"
 HOST_TAG = "mrbench.host"
 PID_TAG = "mrbench.pid"
 HEARTBEAT_TAG = "mrbench.heartbeat"
+CURVE_PREFIX = "curve."  # per-epoch fold metrics (step = epoch): `curve.test_accuracy`, `curve.g_loss`, ...
 EXPERIMENT_ENV = "MRBENCH_EXPERIMENT_ID"
 GRID_TOTAL_ENV = "MRBENCH_GRID_TOTAL"
 
@@ -180,7 +181,7 @@ def _curve_metrics(history: list[dict], now: int) -> list[Metric]:
             if k == "epoch" or v is None:
                 continue
             try:
-                ms.append(Metric(f"curve.{k}", float(v), now, epoch))
+                ms.append(Metric(f"{CURVE_PREFIX}{k}", float(v), now, epoch))
             except (TypeError, ValueError):
                 continue
     return ms

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 # Tests train tiny networks: one thread avoids OpenMP spin overhead (and oversubscription
@@ -12,6 +13,14 @@ os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")
 # Machine-dependent choices (threads, stacked folds on CPU) must not depend on a bench record
 # left on the machine running the tests.
 os.environ["MRBENCH_BENCH_RECORD"] = str(Path(os.devnull) / "no-bench-record.json")
+# Every MLflow call on a SQLite store commits, and on a VM's disk each commit's fsync is slow
+# (restoring the published points into a store: 110 s on disk, 74 s on tmpfs, on a loaded 2-core
+# Skylake-SP). So tests' temporary files (tmp_path, and the subprocesses' TMPDIR) go to tmpfs
+# where the machine has one, unless the caller chose a TMPDIR.
+_SHM = Path("/dev/shm")
+if "TMPDIR" not in os.environ and _SHM.is_dir() and os.access(_SHM, os.W_OK):
+    os.environ["TMPDIR"] = str(_SHM)
+    tempfile.tempdir = None  # computed again from TMPDIR
 
 import pytest
 from hydra import compose, initialize_config_dir

@@ -8,9 +8,7 @@ a superseded rerun, a FAILED and a RUNNING run, an extra baseline and another pr
 """
 from __future__ import annotations
 
-import os
 import re
-import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -164,11 +162,9 @@ def _fill(exp_id):
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    # ~150 grid points and ~1,100 fold runs through the real writer: on tmpfs, where SQLite's
-    # fsyncs are free, this takes about half the time.
-    shm = Path("/dev/shm")
-    tmp = (Path(tempfile.mkdtemp(prefix="mrbench-report-", dir=shm)) if shm.is_dir() and os.access(shm, os.W_OK)
-           else tmp_path_factory.mktemp("report_store"))
+    # ~150 grid points and ~1,100 fold runs through the real writer (on tmpfs where there is one:
+    # conftest.py points the tests' temporary files there).
+    tmp = tmp_path_factory.mktemp("report_store")
     with pytest.MonkeyPatch.context() as mp:
         uri = f"sqlite:///{tmp}/mlruns/mlflow.db"
         mp.setenv("MLFLOW_TRACKING_URI", uri)
@@ -183,8 +179,6 @@ def report(tmp_path_factory):
         paths = compile_report(out=tmp / "reports")
         facts.update(uri=uri, exp_id=exp_id, tmp=tmp, fill_s=fill_s, compile_s=time.perf_counter() - t0)
         yield paths, facts, pd.read_csv(paths.results, dtype={"value": str}, keep_default_na=True)
-    if str(tmp).startswith(str(shm)):
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _md_table(md: str, table: int) -> list[list[list[str]]]:
