@@ -193,7 +193,7 @@ class MlflowStore:
         runs = tracking.client().search_runs(
             [self.experiment_id], filter_string=f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and "
             f"attributes.status = 'FINISHED' and {where}", run_view_type=ViewType.ACTIVE_ONLY, max_results=max_runs)
-        found = (from_run(r.data.metrics, r.data.params) for r in runs)
+        found = (from_run(r.data.metrics, r.data.params, r.data.tags.get(tracking.CPU_TAG, "")) for r in runs)
         return [f for f in found if f is not None]  # runs from before these params give none
 
     # -- the claim ---------------------------------------------------------------------

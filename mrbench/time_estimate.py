@@ -12,11 +12,15 @@ an upper bound). A protocol's first cell at new labels (table 3's first 1 % poin
 4 % point run) is carried over the same way, by the ratio the labels show under another protocol
 (6-fold); a protocol's very first cell takes another protocol's time per fold at its labels. It is
 a rough first figure: the epoch ETA replaces it after one epoch.
+
+Times are of the CPU that measured them (published points come from many machines, and one
+2-core CPU can be twice as fast as another): runs measured on this CPU are used when they give an
+estimate, and an estimate from other CPUs names them.
 """
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import ceil
 from operator import attrgetter
 
@@ -48,6 +52,7 @@ class FinishedRun:
     width: int
     labels: str  # labeled fraction and unlabeled pool, e.g. "4|None"
     protocol: str = ""  # e.g. "kfold6", "loo"
+    cpu: str = ""  # the CPU that measured it (`mrbench.cpu.cpu_summary`, the run's `machine.cpu` tag)
 
     @property
     def place(self) -> tuple[str, int]:
@@ -60,14 +65,15 @@ class Estimate:
     minutes: float
     n_runs: int
     how: str = ""  # "" for runs of the same width, else how their times were carried over
+    other_cpus: tuple[str, ...] = ()  # other CPUs whose runs it draws on (this CPU's alone gave none)
 
 
-def from_run(metrics: dict[str, float], params: dict[str, str]) -> FinishedRun | None:
+def from_run(metrics: dict[str, float], params: dict[str, str], cpu: str = "") -> FinishedRun | None:
     """One finished run's `FinishedRun`; None for a run without the metrics or params it needs."""
     try:
         width = feature_width(params["modality"], float(params["ft_seconds"]), float(params["mic_seconds"]))
         return FinishedRun(metrics["fit_time_mean"] + metrics.get("predict_time_mean", 0.0), width, labels_of(params),
-                           params.get("protocol.name", ""))
+                           params.get("protocol.name", ""), cpu)
     except (KeyError, ValueError):
         return None
 
@@ -126,10 +132,24 @@ def _carried_over(runs: list[FinishedRun], place: tuple[str, int], labels: str,
 
 
 def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1,
-             protocol: str = "") -> Estimate | None:
+             protocol: str = "", cpu: str = "") -> Estimate | None:
     """Minutes for `n_folds` folds of `protocol` in rounds of `workers` fold workers, from the runs
-    with the same labels carried over to `width` (see the module docstring). None when no run has
+    with the same labels carried over to `width` (see the module docstring): those measured on
+    `cpu` if they give one, else all (the estimate then names their CPUs). None when no run has
     those labels under any protocol."""
+    if cpu:
+        found = _estimate([r for r in runs if r.cpu == cpu], width, labels, n_folds, workers, protocol)
+        if found is not None:
+            return found
+    found = _estimate(runs, width, labels, n_folds, workers, protocol)
+    if found is None or not cpu:
+        return found
+    others = tuple(sorted({r.cpu or "an unrecorded CPU" for r in runs if r.cpu != cpu}))
+    return replace(found, other_cpus=others)
+
+
+def _estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int,
+              protocol: str) -> Estimate | None:
     mine = [r for r in runs if r.labels == labels]
     if not mine:
         return None
@@ -160,5 +180,7 @@ def describe(e: Estimate | None, workers: int) -> str:
     source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
     if workers > 1:
         source += f"; {workers} fold workers"
+    if e.other_cpus:
+        source += f"; measured on other CPUs ({', '.join(e.other_cpus)}): this one may take another time"
     amount = f"{e.minutes:.1f} min" if e.minutes >= 1 else f"{e.minutes * 60:.0f} s"
     return f"estimated {amount} (from {source})"

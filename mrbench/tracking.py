@@ -30,6 +30,7 @@ ERROR_TAG = "mrbench.error"
 HOST_TAG = "mrbench.host"
 PID_TAG = "mrbench.pid"
 HEARTBEAT_TAG = "mrbench.heartbeat"
+CPU_TAG = "machine.cpu"  # the CPU that measured a grid point (`mrbench.cpu.cpu_summary`)
 CURVE_PREFIX = "curve."  # per-epoch fold metrics (step = epoch): `curve.test_accuracy`, `curve.g_loss`, ...
 EXPERIMENT_ENV = "MRBENCH_EXPERIMENT_ID"
 GRID_TOTAL_ENV = "MRBENCH_GRID_TOTAL"

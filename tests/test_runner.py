@@ -322,7 +322,7 @@ def test_one_models_budget_is_in_its_own_key_only(make_cfg):
     assert key("gan", "profile.model_params.gan.epochs=3") != key("gan")
 
 
-def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
+def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg, monkeypatch):
     import io
 
     out = io.StringIO()
@@ -346,6 +346,12 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg):
     out = io.StringIO()  # the protocol's first cell: the 6-fold runs' time per fold, said so
     runner.run(make_cfg("model=svm", "labeled_pct=50", "protocol=loo"), model_name="svm", progress_stream=out)
     assert "from 3 finished run(s) in the store, per fold as under kfold6" in out.getvalue()
+    assert "other CPUs" not in out.getvalue()  # all measured here
+    here = runner.cpu_summary()
+    monkeypatch.setattr(runner, "cpu_summary", lambda: "Another CPU [amx]")  # the same store on another machine
+    out = io.StringIO()
+    runner.run(make_cfg("model=svm", "labeled_pct=50", "seed=2"), model_name="svm", progress_stream=out)
+    assert f"; measured on other CPUs ({here}): this one may take another time)" in out.getvalue()
 
 
 @pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),

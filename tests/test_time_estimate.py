@@ -112,3 +112,22 @@ def test_the_protocols_own_runs_come_before_another_protocols():
     e = estimate(runs, 3632, "4|None", n_folds=1, protocol="loo")
     assert e.how == "scaled by width from 1,200 features" and e.n_runs == 1
     assert estimate(runs, 1200, "4|None", n_folds=1, protocol="loo") == Estimate(730.0 / 60, 1, "")
+
+
+def test_this_cpus_runs_come_first_and_an_estimate_from_other_cpus_names_them():
+    fast, slow = "AMD EPYC 7B13 [none]", "Intel(R) Xeon(R) Processor @ 2.00GHz [none]"
+    runs = [FinishedRun(600.0, 1200, "4|None", "kfold6", fast), FinishedRun(1200.0, 1200, "4|None", "kfold6", slow)]
+    assert estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=slow) == Estimate(20.0, 1, "")
+    assert estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=fast) == Estimate(10.0, 1, "")
+    # This CPU ran only other labels: every run is used, and the words say whose times they are.
+    elsewhere = estimate(runs + [FinishedRun(50.0, 1200, "1|None", "kfold6", "Mine [amx]")], 1200, "4|None",
+                         n_folds=1, protocol="kfold6", cpu="Mine [amx]")
+    assert elsewhere.minutes == pytest.approx(15.0) and elsewhere.other_cpus == (fast, slow)
+    assert describe(elsewhere, 1).endswith(
+        f"(from 2 finished run(s) in the store; measured on other CPUs ({fast}, {slow}): this one may take another time)")
+    # Runs from before the tag: no CPU recorded, and said so.
+    old = estimate([FinishedRun(600.0, 1200, "4|None", "kfold6")], 1200, "4|None", n_folds=1, protocol="kfold6",
+                   cpu=slow)
+    assert old.other_cpus == ("an unrecorded CPU",)
+    # No CPU given (a caller that does not know it): all runs, nothing said.
+    assert estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6") == Estimate(15.0, 2, "")
