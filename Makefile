@@ -9,7 +9,8 @@ DATA ?= sim
 DATA_ROOT ?=
 PYTEST_ARGS ?=
 # Test files spread over two processes (pytest-xdist; one file stays in one process, so its
-# module fixtures are built once): most tests wait on subprocesses, servers and SQLite.
+# module fixtures are built once): most tests wait on subprocesses, servers and SQLite. Files go
+# out in collection order, the longest first (tests/conftest.py: LONG_FILES).
 TEST_WORKERS ?= 2
 BENCH_ARGS ?=
 
@@ -37,7 +38,7 @@ test-slow: $(STAMP)
 # pdflatex for the tables.tex compile test (Debian's TeX Live, base + recommended: booktabs).
 test: $(STAMP) browser
 	@command -v pdflatex >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends texlive-latex-base texlive-latex-recommended >/dev/null)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

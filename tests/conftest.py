@@ -28,6 +28,18 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
 
+# `make test` runs two xdist workers with `--dist loadfile --no-loadscope-reorder`: whole files,
+# handed out in collection order (without the flag xdist reorders them by test count, which puts
+# the long files with few tests last). The files that take a minute or more on a 2-core machine
+# are collected first, longest first, so neither worker is left alone with one at the end.
+LONG_FILES = ("test_sweeps.py", "test_server.py", "test_gan.py", "test_report.py", "test_bad_inputs.py",
+              "test_runner.py", "test_convergence.py", "test_cli_errors.py", "test_bench.py", "test_browser.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _one_torch_thread():
