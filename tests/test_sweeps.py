@@ -53,12 +53,15 @@ def _cells(runs):
     return Counter((r.data.params["modality.name"], r.data.params["labeled_pct"]) for r in runs)
 
 
-def test_the_grid_make_tables_launches_is_exactly_tables_1_and_3():
+def test_the_grid_make_tables_launches_is_exactly_tables_1_and_3(tmp_path):
     """In process, through Hydra's own sweep parser (`mrbench.grid`): the cells below are what
     the CLI sweeps record (the slow test and the joblib one check the store end to end)."""
-    from mrbench import grid
+    from mrbench import grid, runner
 
-    t1, t3 = grid.table_points(1, "smoke"), grid.table_points(3, "smoke")
+    extra = [f"cache_dir={tmp_path}/cache"]  # its own cache: not what other tests left in the repo's
+    assert {p.key for p in grid.table_points(1, "smoke", extra)} == {None}  # data never loaded: keys unknown
+    runner.load_features(grid.table_points(1, "smoke", extra)[0].cfg)  # all 59 read the same smoke windows
+    t1, t3 = grid.table_points(1, "smoke", extra), grid.table_points(3, "smoke", extra)
     assert Counter((p.cfg.modality.name, f"{p.cfg.labeled_pct:g}") for p in t1) == Counter({c: 1 for c in TABLE1})
     assert {(p.model_name, p.cfg.protocol.name) for p in t1} == {("gan", "kfold6")}
     assert Counter((p.cfg.modality.name, f"{p.cfg.labeled_pct:g}") for p in t3) == Counter({c: 1 for c in TABLE3})
