@@ -74,7 +74,7 @@ def _row(run) -> dict:
         "source": tags.get("data.source", params.get("data.source", "")),
         "fingerprint": tags.get("data.fingerprint", ""),
         "git_commit": tags.get("git.commit", ""), "code_version": tags.get("code.version", ""),
-        "device": tags.get("device", ""), "cpu": tags.get("machine.cpu", ""), "tables": _tables(tags),
+        "device": tags.get("device", ""), "cpu": tags.get(tracking.CPU_TAG, ""), "tables": _tables(tags),
         "restored_from": tags.get("mrbench.restored_from", ""), "measured_at": tags.get("mrbench.measured_at", ""),
         "axis": tags.get("axis", ""), "axis_value": tags.get("axis_value", ""),
         "labeled_pct": _float(params.get("labeled_pct")),
