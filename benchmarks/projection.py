@@ -114,6 +114,7 @@ def measured_points(folder) -> list[dict]:
     from pathlib import Path
 
     from mrbench.published import read_entry
+    from mrbench.tracking import CPU_TAG
 
     out = []
     for path in sorted(Path(folder).glob("*.json")):
@@ -124,7 +125,7 @@ def measured_points(folder) -> list[dict]:
         seconds = float(wall[-1][1])
         out.append({"name": e.run_name, "table": int(e.tags["table"]), "model": e.tags["model"],
                     "seconds": seconds, "start": e.start_time, "end": e.start_time + 1e3 * seconds,
-                    "cpu": e.tags.get("machine.cpu", "?")})
+                    "cpu": e.tags.get(CPU_TAG, "?")})
     return out
 
 

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+import weakref
 from pathlib import Path
 
 import pytest
@@ -133,6 +134,46 @@ def test_sigterm_between_folds_leaves_the_point_killed_as_terminated(store, make
     run = _only_point(store)
     assert run.info.status == "KILLED"
     assert run.data.tags[tracking.ERROR_TAG].startswith("terminated (SIGTERM) before it finished")
+
+
+class _Collected:
+    """An object whose weakref callback is where the stop signal lands (as garbage collection can)."""
+
+
+def _stop_inside_a_weakref_callback(sig: int) -> None:
+    obj = _Collected()
+    ref = weakref.ref(obj, lambda r: (os.kill(os.getpid(), sig), sum(range(1000))))
+    del obj  # the callback runs here; an exception raised in it is "ignored" by Python
+    assert ref() is None
+
+
+def _run_on_until_stopped(seconds: float = 5.0) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sum(range(1000))
+
+
+@pytest.mark.parametrize("sig, stop", [(signal.SIGTERM, Terminated), (signal.SIGINT, KeyboardInterrupt)])
+def test_a_stop_landing_in_a_weakref_callback_is_not_lost(sigterm_raises, capfd, sig, stop):
+    # Seen in CI: SIGTERM arrived while the GC ran a WeakValueDictionary callback; Python printed
+    # the Terminated as an ignored exception and the 100,000-epoch point trained on.
+    with pytest.raises(stop):
+        _stop_inside_a_weakref_callback(sig)
+        _run_on_until_stopped()
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_other_ignored_exceptions_still_reach_the_previous_hook(sigterm_raises):
+    seen = []
+    old, sys.unraisablehook = sys.unraisablehook, lambda u: seen.append(type(u.exc_value))
+    try:
+        with terminate_as_interrupt():  # nested: the hook it puts in front passes these on
+            obj = _Collected()
+            ref = weakref.ref(obj, lambda r: 1 / 0)
+            del obj
+    finally:
+        sys.unraisablehook = old
+    assert ref() is None and seen == [ZeroDivisionError]
 
 
 def test_kill_ends_the_cli_with_one_line_and_the_point_killed(tmp_path, store):
