@@ -59,8 +59,9 @@ def test_the_grid_make_tables_launches_is_exactly_tables_1_and_3(tmp_path):
     from mrbench import grid, runner
 
     extra = [f"cache_dir={tmp_path}/cache"]  # its own cache: not what other tests left in the repo's
-    assert {p.key for p in grid.table_points(1, "smoke", extra)} == {None}  # data never loaded: keys unknown
-    runner.load_features(grid.table_points(1, "smoke", extra)[0].cfg)  # all 59 read the same smoke windows
+    unloaded = grid.table_points(1, "smoke", extra)
+    assert {p.key for p in unloaded} == {None}  # data never loaded: keys unknown
+    runner.load_features(unloaded[0].cfg)  # all 59 read the same smoke windows
     t1, t3 = grid.table_points(1, "smoke", extra), grid.table_points(3, "smoke", extra)
     assert Counter((p.cfg.modality.name, f"{p.cfg.labeled_pct:g}") for p in t1) == Counter({c: 1 for c in TABLE1})
     assert {(p.model_name, p.cfg.protocol.name) for p in t1} == {("gan", "kfold6")}
