@@ -99,4 +99,7 @@ def cli(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
+    from mrbench.quick_exit import skip_exit_collections
+
+    skip_exit_collections()
     cli()

@@ -198,4 +198,7 @@ def cli(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    from mrbench.quick_exit import skip_exit_collections
+
+    skip_exit_collections()
     raise SystemExit(cli())

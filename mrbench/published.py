@@ -459,4 +459,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    from mrbench.quick_exit import skip_exit_collections
+
+    skip_exit_collections()
     raise SystemExit(main())

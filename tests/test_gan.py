@@ -345,18 +345,31 @@ def _elongated_clusters(seed, k=4, d=8, n=1000):
 
 
 def test_unlabeled_data_beats_the_same_network_on_the_labels_alone():
-    """The GAN vs the identical network and schedule with the unlabeled loss switched off."""
+    """The GAN vs the identical network and schedule with the unlabeled loss switched off, on 8
+    data sets at once: each is one fold of a stacked model (`fit_folds`, which agrees with `fit`
+    in distribution: see the batched-folds tests below), 5x faster than 16 separate fits."""
     kw = dict(disc_hidden=(64, 32, 32), gen_hidden=(64, 64), noise_dim=16, epochs=40, device="cpu")
-    margins = []
+    parts, train, y_train, test, y_test, start = [], [], [], [], [], 0
     for seed in range(8):
-        X, y_semi, X_test, y_test = _elongated_clusters(seed)
-        semi = GANClassifier(random_state=seed, **kw).fit(X, y_semi).score(X_test, y_test)
-        sup = GANClassifier(random_state=seed, unlabeled_weight=0.0, **kw).fit(X, y_semi)
-        margins.append(semi - sup.score(X_test, y_test))
-    # One seed's margin swings with the noise stream (-0.08 to +0.26 over 80 seeds, mean +0.07
-    # with torch.randn's noise and with mrbench's kernel alike): judge the average.
-    assert np.mean(margins) >= 0.04, margins  # measured 0.06
-    assert sum(m > 0 for m in margins) >= 6, margins  # measured 7 of 8
+        X, y_semi, X_te, y_te = _elongated_clusters(seed)
+        parts += [X, X_te]
+        train.append(np.arange(start, start + len(X)))
+        test.append(np.arange(start + len(X), start + len(X) + len(X_te)))
+        y_train.append(y_semi)
+        y_test.append(y_te)
+        start += len(X) + len(X_te)
+    X_all = np.concatenate(parts)
+
+    def scores(**extra):
+        models = GANClassifier(random_state=0, **kw, **extra).fit_folds(X_all, train, y_train)
+        return np.array([m.score(X_all[rows], y) for m, rows, y in zip(models, test, y_test)])
+
+    margins = scores() - scores(unlabeled_weight=0.0)
+    # One data set's margin swings with the noise stream (-0.15 to +0.23): judge the average. Over
+    # 10 such runs (data sets 0-79, random_state 0-9) the mean margin was 0.057 to 0.133 and 6 to 8
+    # of 8 margins were positive; this one measured 0.064, 8 of 8.
+    assert np.mean(margins) >= 0.04, margins
+    assert sum(m > 0 for m in margins) >= 6, margins
 
 
 # ------------------------------------------------------------------ batched folds (issue 7)

@@ -199,4 +199,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    from mrbench.quick_exit import skip_exit_collections
+
+    skip_exit_collections()
     sys.exit(main())
