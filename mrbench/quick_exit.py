@@ -8,11 +8,11 @@ import gc
 def skip_exit_collections() -> None:
     """At exit, move every live object out of the garbage collector's reach (`gc.freeze`).
 
-    A mrbench command holds ~370,000 objects (torch, MLflow, SQLAlchemy, Hydra, pandas); while
-    tearing the modules down Python runs full collections over all of them, measured 3.5 s of a
-    4.8 s exit on a busy 2-core machine, after every result is already on disk. Call it first
-    thing: exit handlers run last-registered first, so every handler registered later (MLflow's,
-    temporary folders', loggers') still runs on a whole interpreter, and objects freed by
-    reference counting are freed as before; only reference cycles are left to the OS.
+    A mrbench command holds hundreds of thousands of objects (torch, MLflow, SQLAlchemy, Hydra,
+    pandas); while tearing the modules down Python runs full collections over all of them, after
+    every result is already on disk (`python -m benchmarks.exit_time`: 1.9 s -> 0.4 s on a quiet
+    2-core Xeon). Call it first thing: exit handlers run last-registered first, so every handler
+    registered later (MLflow's, temporary folders', loggers') still runs on a whole interpreter, and
+    objects freed by reference counting are freed as before; only reference cycles are left to the OS.
     """
     atexit.register(gc.freeze)

@@ -347,7 +347,7 @@ def _elongated_clusters(seed, k=4, d=8, n=1000):
 def test_unlabeled_data_beats_the_same_network_on_the_labels_alone():
     """The GAN vs the identical network and schedule with the unlabeled loss switched off, on 8
     data sets at once: each is one fold of a stacked model (`fit_folds`, which agrees with `fit`
-    in distribution: see the batched-folds tests below), 5x faster than 16 separate fits."""
+    in distribution: see the batched-folds tests below), about 3x faster than 16 separate fits."""
     kw = dict(disc_hidden=(64, 32, 32), gen_hidden=(64, 64), noise_dim=16, epochs=40, device="cpu")
     parts, train, y_train, test, y_test, start = [], [], [], [], [], 0
     for seed in range(8):
