@@ -46,7 +46,10 @@ def _outcome(multirun: bool, **fields) -> None:
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
+    from mrbench.quick_exit import skip_exit_collections
     from mrbench.runner import run
+
+    skip_exit_collections()  # in a launcher's worker process too, which never runs this module's __main__
 
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN

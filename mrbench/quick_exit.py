@@ -3,6 +3,11 @@ from __future__ import annotations
 
 import atexit
 import gc
+import os
+
+FULL_TEARDOWN = "MRBENCH_FULL_TEARDOWN"  # set to 1 for Python's own teardown (e.g. to see ResourceWarnings)
+
+_registered = False
 
 
 def skip_exit_collections() -> None:
@@ -14,5 +19,13 @@ def skip_exit_collections() -> None:
     2-core Xeon). Call it first thing: exit handlers run last-registered first, so every handler
     registered later (MLflow's, temporary folders', loggers') still runs on a whole interpreter, and
     objects freed by reference counting are freed as before; only reference cycles are left to the OS.
+    Once per process: the grid point's own function calls it too, for the launchers' worker
+    processes (joblib's), whose teardown the sweep's command otherwise waits for.
+    `MRBENCH_FULL_TEARDOWN=1` turns it off (`benchmarks.exit_time` measures both ways).
     """
-    atexit.register(gc.freeze)
+    global _registered
+    if os.environ.get(FULL_TEARDOWN, "") not in ("", "0"):
+        return
+    if not _registered:
+        atexit.register(gc.freeze)
+        _registered = True

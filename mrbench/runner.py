@@ -307,13 +307,21 @@ def _folds_in_workers(make_estimator, X, y, folds, jobs: int, progress):
     evaluation.py is part of every grid point's code key, so this lives here."""
     from joblib import Parallel, delayed
 
-    from mrbench.evaluation import _fit_one
-
-    tasks = (delayed(_fit_one)(make_estimator, X, y, f, i + 1, progress.worker_callback(i))
+    tasks = (delayed(_fit_in_worker)(make_estimator, X, y, f, i + 1, progress.worker_callback(i))
              for i, f in enumerate(folds))
     for i, rec in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks)):
         progress.start_fold(i)
         yield rec
+
+
+def _fit_in_worker(*args):
+    """`evaluation._fit_one` in a pool's worker, which also ends without the teardown collections
+    (`mrbench.quick_exit`): the pool's workers are shut down when the command exits, which waits for them."""
+    from mrbench.evaluation import _fit_one
+    from mrbench.quick_exit import skip_exit_collections
+
+    skip_exit_collections()
+    return _fit_one(*args)
 
 
 def open_store(cfg: DictConfig):

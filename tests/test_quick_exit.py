@@ -8,17 +8,19 @@ from pathlib import Path
 
 import pytest
 
+from exit_freeze import frozen_at_exit, with_freeze_report
+
 ROOT = Path(__file__).resolve().parent.parent
-# Registered by `sitecustomize` before the command starts, so it runs after the command's own exit
-# handlers (last registered, first run): it sees what the interpreter looks like at the very end.
-SITECUSTOMIZE = ("import atexit, gc, sys\n"
-                 "atexit.register(lambda: sys.stderr.write(f'frozen at the end: {gc.get_freeze_count()}\\n'))\n")
 
 
 def _run(tmp_path, *args):
-    (tmp_path / "sitecustomize.py").write_text(SITECUSTOMIZE)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), str(ROOT)]))
+    env = with_freeze_report(tmp_path, dict(os.environ, PYTHONPATH=str(ROOT)))
     return subprocess.run([sys.executable, *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+
+
+def _frozen(out) -> int:
+    (count,) = frozen_at_exit(out.stderr).values()  # one process
+    return count
 
 
 @pytest.mark.parametrize("module", ["mrbench", "mrbench.make_tables", "mrbench.report", "mrbench.published",
@@ -26,8 +28,15 @@ def _run(tmp_path, *args):
 def test_every_command_freezes_its_objects_before_the_teardown(tmp_path, module):
     out = _run(tmp_path, "-m", module, "--help")
     assert out.returncode == 0, out.stderr[-2000:]
-    frozen = int(out.stderr.rsplit("frozen at the end: ", 1)[1].split()[0])
-    assert frozen > 1000, out.stderr[-2000:]  # torch, MLflow, Hydra: tens of thousands (0 without it)
+    assert _frozen(out) > 1000, out.stderr[-2000:]  # torch, MLflow, Hydra: tens of thousands (0 without it)
+
+
+def test_full_teardown_switch_leaves_pythons_own_teardown(tmp_path, monkeypatch):
+    """`MRBENCH_FULL_TEARDOWN=1`: what `benchmarks.exit_time` runs the commands with to time the difference."""
+    monkeypatch.setenv("MRBENCH_FULL_TEARDOWN", "1")
+    out = _run(tmp_path, "-c", "from mrbench.quick_exit import skip_exit_collections; skip_exit_collections()")
+    assert out.returncode == 0, out.stderr
+    assert _frozen(out) == 0
 
 
 def test_handlers_registered_later_run_first_on_a_whole_interpreter(tmp_path):
@@ -38,4 +47,18 @@ def test_handlers_registered_later_run_first_on_a_whole_interpreter(tmp_path):
     out = _run(tmp_path, "-c", code)
     assert out.returncode == 0, out.stderr
     assert "handler sees 0 frozen" in out.stdout  # ran before the freeze
-    assert int(out.stderr.rsplit("frozen at the end: ", 1)[1].split()[0]) > 0  # and the freeze did happen
+    assert _frozen(out) > 0  # and the freeze did happen
+
+
+def test_a_second_call_in_the_same_process_registers_nothing(monkeypatch):
+    """The command's `__main__` and the grid point's function both call it; one handler is enough."""
+    import gc
+
+    from mrbench import quick_exit
+
+    registered = []
+    monkeypatch.setattr(quick_exit, "_registered", False)
+    monkeypatch.setattr(quick_exit.atexit, "register", registered.append)
+    quick_exit.skip_exit_collections()
+    quick_exit.skip_exit_collections()
+    assert registered == [gc.freeze]

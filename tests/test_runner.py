@@ -395,14 +395,17 @@ def test_auto_fold_jobs_uses_a_process_pool_only_on_data_big_enough_to_pay_for_i
 
 def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tmp_path):
     """fold_jobs=2: each worker's fold prints epoch lines with its ETA (there were none for the
-    whole fit before), and a finished fold reports its own time, not ~0 s."""
+    whole fit before), and a finished fold reports its own time, not ~0 s; the workers end
+    without the teardown collections, as the command does (`mrbench.quick_exit`)."""
     import os
     import re
     import subprocess
     import sys
     from pathlib import Path
 
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    from exit_freeze import frozen_at_exit, with_freeze_report
+
+    env = with_freeze_report(tmp_path, dict(os.environ, PYTHONUNBUFFERED="1"))
     r = subprocess.run([sys.executable, "-m", "mrbench", "profile=smoke", "model=mlp", "fold_jobs=2", "device=cpu",
                         "profile.model_params.mlp.epochs=4", f"cache_dir={tmp_path}/cache",
                         f"hydra.run.dir={tmp_path}/out"], cwd=Path(__file__).resolve().parent.parent, env=env,
@@ -413,6 +416,7 @@ def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tm
         assert re.search(rf"fold {k}/2 epoch 4/4 \(in a worker\) fold ETA 00:00", log), log[-2000:]
     times = [float(t) for t in re.findall(r"fold \d/2 accuracy [\d.]+ % \(([\d.]+) s", log)]
     assert len(times) == 2 and all(t > 0.05 for t in times), log[-2000:]
+    assert sum(n > 1000 for n in frozen_at_exit(r.stderr).values()) >= 3, r.stderr[-2000:]  # command + 2 workers
 
 
 def test_worker_epoch_log_is_picklable_and_rate_limited(capsys):

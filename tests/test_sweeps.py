@@ -17,6 +17,8 @@ import pytest
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
+from exit_freeze import frozen_at_exit, with_freeze_report
+
 ROOT = Path(__file__).resolve().parent.parent
 TABLE1 = set(itertools.product(
     ["force", "temperature", "contact_mic", "force_temperature", "force_contact_mic", "temperature_contact_mic",
@@ -179,14 +181,20 @@ def test_killed_sweep_resumes_with_nothing_lost_or_run_twice(tmp_path, env, sig)
 
 
 def test_joblib_launcher_with_two_workers_records_each_point_once(tmp_path, env):
-    # Four of table 3's points (both modalities at 1 and 4 %) for two workers.
-    out = subprocess.run(_cmd(tmp_path, "+experiment=table3", "labeled_pct=1,4", "hydra/launcher=joblib",
-                              "hydra.launcher.n_jobs=2"),
+    """Four of table 3's points (force+temperature: no microphone features to compute) for two
+    workers; each worker process, not only the command, ends without the teardown collections
+    (`mrbench.quick_exit`), which the command would otherwise wait for."""
+    env = with_freeze_report(tmp_path, env)
+    out = subprocess.run(_cmd(tmp_path, "+experiment=table3", "modality=force_temperature", "labeled_pct=1,4,16,50",
+                              "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"),
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     finished = _parents(env, "FINISHED")
-    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3 if cell[1] in ("1", "4")})
+    assert _cells(finished) == Counter({cell: 1 for cell in TABLE3 if cell[0] == "force_temperature"
+                                        and cell[1] != "100"})
     assert len(_parents(env)) == 4
+    # the command and its two workers freeze (the pool's resource tracker runs no grid point)
+    assert sum(n > 1000 for n in frozen_at_exit(out.stderr).values()) >= 3, out.stderr[-3000:]
 
 
 @pytest.mark.slow  # ~40 s of submitit's polling for two SVM points; the joblib launcher runs by default
