@@ -11,6 +11,7 @@ Three things to time (`--what`, default all):
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import statistics
 import subprocess
@@ -41,9 +42,9 @@ def _commands(home: Path) -> dict[str, tuple[list[str], str]]:
 def seconds_after_last_line(argv: list[str], last: str, env: dict) -> float:
     """Runs `argv` and times from the line containing `last` to the process's exit."""
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    t0, tail = None, []
+    t0, tail = None, collections.deque(maxlen=20)  # the last lines, for the error message
     for line in proc.stdout:
-        tail = (tail + [line])[-20:]
+        tail.append(line)
         if last in line:
             t0 = time.perf_counter()
     proc.wait()
