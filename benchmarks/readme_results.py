@@ -1,10 +1,11 @@
-"""`python -m benchmarks.readme_results [--write]`: the README's verdict table, from the published points.
+"""`python -m benchmarks.readme_results [--write]`: the README's six tables and verdict table, from the published points.
 
 The README shows what the report says on the points published in docs/results/ (the ones any
 checkout restores), not on whatever a maintainer's store holds. This restores them into a
-throw-away store, compiles the report there (no figures, no MLflow run) and prints the verdict
-table; `--write` puts it in place of the README's. tests/test_readme_results.py fails when the two
-differ, so a new published point that moves a verdict is caught until this is rerun.
+throw-away store, compiles the report there (no figures, no MLflow run) and prints every
+published cell in the paper's layout and the verdict table; `--write` puts both in place of the
+README's. tests/test_readme_results.py fails when they differ, so a new published point (or one
+that moves a verdict) is caught until this is rerun.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 VERDICTS_START = "**The paper's claims at quick, as the report reads them**"
+TABLES_START = "<!-- published tables: written by `python -m benchmarks.readme_results --write` -->"
+TABLES_END = "<!-- end of the published tables -->"
 
 
 def compile_published(profile: str, source: str, out: Path):
@@ -62,19 +65,55 @@ def replace_verdicts(readme: str, table: str) -> str:
     return readme[:m.start()] + table + "\n" + readme[m.end():]
 
 
+def published_tables(results: pd.DataFrame) -> str:
+    """Every paper cell of `results` in the paper's layout: 'measured (paper)', or '— (paper)' where
+    no point is published; one line per table says how many of its cells are measured."""
+    from mrbench.report.paper import AXIS_LABELS, PROTOCOL_LABELS, layouts, model_label, modality_short, value_key
+
+    res = results.assign(value=results["value"].map(value_key)).set_index(["table", "model", "modality", "value"])
+    out = []
+    for table, layout in layouts().items():
+        blocks, measured, cells = [], 0, 0
+        for block in layout.blocks:
+            cols = [f"{v} %" if block.axis == "labeled_pct" else (f"{v} s" if block.axis.endswith("seconds") else v)
+                    for v in block.columns]
+            lines = [f"| {AXIS_LABELS[block.axis]} | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
+            for model, _, modality in block.rows:
+                tds = []
+                for v in block.columns:
+                    r = res.loc[(table, model, modality, v)]
+                    measured, cells = measured + int(pd.notna(r["mean"])), cells + 1
+                    tds.append(f"{r['mean']:.1f} ({r['paper']:.1f})" if pd.notna(r["mean"]) else f"— ({r['paper']:.1f})")
+                lines.append(f"| {model_label(model)} {modality_short(modality)} | " + " | ".join(tds) + " |")
+            blocks.append("\n".join(lines))
+        protocol = PROTOCOL_LABELS[layout.protocols[0]]
+        out.append(f"Table {table} ({protocol}): {measured} of {cells} cells measured\n\n" + "\n\n".join(blocks))
+    return "\n\n".join(out)
+
+
+def replace_tables(readme: str, tables: str) -> str:
+    """`readme` with what stands between TABLES_START and TABLES_END replaced by `tables`."""
+    if TABLES_START not in readme or TABLES_END not in readme:
+        raise ValueError(f"the README lacks the lines {TABLES_START!r} and {TABLES_END!r} around its published tables")
+    head, rest = readme.split(TABLES_START, 1)
+    return f"{head}{TABLES_START}\n\n{tables}\n\n{TABLES_END}{rest.split(TABLES_END, 1)[1]}"
+
+
 def main(argv=None) -> None:
     from mrbench.report.tables import verdicts_table
 
     p = argparse.ArgumentParser(prog="python -m benchmarks.readme_results", description=__doc__.splitlines()[0])
-    p.add_argument("--write", action="store_true", help="replace the README's verdict table")
+    p.add_argument("--write", action="store_true", help="replace the README's published tables and verdict table")
     args = p.parse_args(argv)
-    _, verdicts = compiled()
-    table = verdicts_table(verdicts)
+    results, verdicts = compiled()
+    tables, table = published_tables(results), verdicts_table(verdicts)
     if args.write:
-        README.write_text(replace_verdicts(README.read_text(), table))
-        print(f"wrote the verdict table ({len(verdicts)} claims) into {README}")
+        README.write_text(replace_verdicts(replace_tables(README.read_text(), tables), table))
+        measured = int((results["paper_row"].astype(bool) & results["mean"].notna()).sum())
+        print(f"wrote the published tables ({measured} of the paper's cells measured) and the verdict "
+              f"table ({len(verdicts)} claims) into {README}")
     else:
-        print(table)
+        print(tables + "\n\n" + table)
 
 
 if __name__ == "__main__":

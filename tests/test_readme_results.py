@@ -1,8 +1,8 @@
 """The README's quick-profile numbers are the published results', not typed in by hand.
 
 The published points (docs/results/quick-simulated/) are restored into a fresh store and the
-report is compiled from it, as `make tables` would on a fresh checkout; the README's table 2 and
-its verdict table must then say what that report says."""
+report is compiled from it, as `make tables` would on a fresh checkout; the README's six tables,
+its table 2 and its verdict table must then say what that report says."""
 from __future__ import annotations
 
 import re
@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from benchmarks.readme_results import compile_published
+from benchmarks.readme_results import TABLES_END, TABLES_START, compile_published, published_tables
 from mrbench.report.tables import verdicts_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,6 +52,40 @@ def test_readme_table_2_is_the_published_points(report):
             (r,) = t2[(t2.model == model.lower()) & (t2.modality == MODALITY[modality])
                       & (t2.value.astype(float) == pct)].itertuples()
             assert cell == f"{r.mean:.1f} ({r.paper:.1f})", (model, modality, pct)
+
+
+def test_readme_six_tables_are_the_published_points(report):
+    """Cell for cell, with each table's count of measured cells."""
+    results, _ = report
+    shown = README.split(TABLES_START, 1)[1].split(TABLES_END, 1)[0].strip()
+    assert shown == published_tables(results)
+    measured = results[results["paper_row"].astype(bool) & results["mean"].notna()]
+    for table, n in measured.groupby("table").size().items():
+        assert re.search(rf"^Table {table} \([^)]+\): {n} of \d+ cells measured$", shown, re.M), table
+
+
+def test_published_tables_mark_what_is_missing():
+    """A cell without a point shows the paper's value only; one with a point shows both."""
+    from mrbench.report.paper import load_paper
+
+    paper = load_paper()
+    res = paper.assign(mean=float("nan"), paper=paper["accuracy"])
+    one = (res["table"] == 1) & (res["modality"] == "force") & (res["value"] == "4")
+    res.loc[one, "mean"] = 52.24
+    text = published_tables(res)
+    assert text.count("cells measured") == 6 and "Table 1 (stratified 6-fold CV): 1 of 49 cells measured" in text
+    assert "| GAN F | — (62.1) | — (70.4) | 52.2 (72.2) | — (77.7) |" in text
+    assert "Table 5 (stratified 6-fold CV): 0 of 28 cells measured" in text and "| GAN M | — (84.6) |" in text
+
+
+def test_the_readme_writer_replaces_only_the_published_tables():
+    from benchmarks.readme_results import replace_tables
+
+    text = f"intro\n{TABLES_START}\n\nold grid\n\n{TABLES_END}\n\nkeep me\n"
+    out = replace_tables(text, "new grid")
+    assert out == f"intro\n{TABLES_START}\n\nnew grid\n\n{TABLES_END}\n\nkeep me\n"
+    with pytest.raises(ValueError, match="lacks the lines"):
+        replace_tables("intro without markers\n", "new grid")
 
 
 def test_readme_verdicts_are_the_published_points_verdicts(report):
