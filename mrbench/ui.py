@@ -65,6 +65,10 @@ AUTH_CONFIG_ENV = "MLFLOW_AUTH_CONFIG_PATH"
 STORE_ENV = "MLFLOW_BACKEND_STORE_URI"  # `mlflow server` reads --backend-store-uri from it
 SECRET_KEY_ENV = "MLFLOW_FLASK_SERVER_SECRET_KEY"  # CSRF key the basic-auth app requires
 DEFAULT_PERMISSION = "READ"  # MLflow's default: other users read; the admin grants EDIT
+# MLflow checks the password (scrypt, ~0.3 s of the server's CPU) on every request unless it caches
+# successful logins; a worker makes hundreds of requests per grid point. A password changed or a
+# user deleted through the API is refused by every server process within this many seconds.
+AUTH_CACHE_SECONDS = 60
 
 
 @dataclass
@@ -127,6 +131,7 @@ def auth_setup(config: str | os.PathLike | None = None, *, home: Path | None = N
                 f"default_permission = {DEFAULT_PERMISSION}\n"
                 f"database_uri = sqlite:///{home / 'basic_auth.db'}\n"
                 f"admin_username = {username}\n"
+                f"auth_cache_ttl_seconds = {AUTH_CACHE_SECONDS}\n"
                 "authorization_function = mlflow.server.auth:authenticate_request_basic_auth\n")
         if not path.exists() or path.read_text() != text:
             fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)

@@ -187,6 +187,13 @@ def test_generated_auth_config_holds_no_secret(auth_env):
     assert a.config_path == auth_env / "mlruns" / "basic_auth.ini" and PASSWORD not in text
     assert f"database_uri = sqlite:///{auth_env / 'mlruns' / 'basic_auth.db'}" in text
     assert stat.S_IMODE(a.config_path.stat().st_mode) == 0o600
+    # as MLflow's auth app reads it: logins cached (a password check is ~0.3 s of server CPU per request)
+    from mlflow.server.auth.config import read_auth_config
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_AUTH_CONFIG_PATH", str(a.config_path))
+        read = read_auth_config()
+    assert read.auth_cache_ttl_seconds == ui.AUTH_CACHE_SECONDS > 0 and read.default_permission == "READ"
     cmd = ui.mlflow_command("server", auth=True)
     assert cmd[cmd.index("--app-name") + 1] == "basic-auth" and PASSWORD not in " ".join(cmd)
     env = ui.mlflow_environ(auth=a)
