@@ -32,9 +32,9 @@ def compile_published(profile: str, source: str, out: Path):
     from mrbench.mlflow_store import MlflowStore
     from mrbench.report import compile_report
 
-    # Without the epoch curves: the report never reads them, and they are over half the restore.
+    # Without the fold runs and their epoch curves: the report never reads them, and they are most of the restore.
     summary = published.restore(MlflowStore(), published.folder_for(profile, source), log=lambda s: None,
-                                curves=False)
+                                curves=False, folds=False)
     paths = compile_report(out=out, profile=profile, source=source, log_to_mlflow=False, make_figures=False)
     return summary, paths
 

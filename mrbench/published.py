@@ -328,7 +328,7 @@ class RestoreSummary:
         return f"published results {folder}: " + ", ".join(parts)
 
 
-def _log_entry(store, entry: Entry, origin: str, curves: bool = True) -> None:
+def _log_entry(store, entry: Entry, origin: str, curves: bool = True, folds: bool = True) -> None:
     from mlflow.entities import Metric
 
     from mrbench import tracking
@@ -342,7 +342,7 @@ def _log_entry(store, entry: Entry, origin: str, curves: bool = True) -> None:
         raise FileExistsError(entry.key)  # finished or busy meanwhile: nothing to do
     c = tracking.client()
     try:
-        for f in entry.folds:
+        for f in entry.folds if folds else ():
             child = tracking.start_run(store.experiment_id, f["run_name"], {**f["tags"], RESTORED_TAG: origin},
                                        parent_id=found.run_id)
             metrics = f["metrics"] if curves else {k: v for k, v in f["metrics"].items()
@@ -389,10 +389,11 @@ def _merge_tables(store, run, path: Path) -> int:
     return 1
 
 
-def restore(store, folder: Path, log=print, curves: bool = True) -> RestoreSummary:
+def restore(store, folder: Path, log=print, curves: bool = True, folds: bool = True) -> RestoreSummary:
     """Log every valid, current entry of `folder` not yet finished in `store` as a finished run.
-    `curves=False` leaves out the fold runs' per-epoch curves (`curve.*`, over half the restore's
-    time): for a throw-away store that only the report reads, which never reads them."""
+    For a throw-away store that only the report reads: `curves=False` leaves out the fold runs'
+    per-epoch curves (`curve.*`, over half the restore's time), `folds=False` the fold runs
+    themselves (the report reads a point's `fold_accuracy` history and files, never its fold runs)."""
     folder = Path(folder)
     summary = RestoreSummary()
     files = sorted(folder.glob("*.json")) if folder.is_dir() else []
@@ -414,7 +415,7 @@ def restore(store, folder: Path, log=print, curves: bool = True) -> RestoreSumma
             summary.stale.append(f"{path.name} ({entry.run_name}): {why}")
             continue
         try:
-            _log_entry(store, entry, f"{folder.name}/{path.name}", curves)
+            _log_entry(store, entry, f"{folder.name}/{path.name}", curves, folds)
         except FileExistsError:
             summary.present += 1
             continue

@@ -99,25 +99,30 @@ def test_exported_points_restore_into_a_fresh_store_and_are_not_rerun(points, st
     assert {f: f.read_text() for f in files} == before
 
 
-def test_a_restore_without_curves_leaves_out_only_the_epoch_curves_and_the_report_is_unchanged(
+def test_a_restore_without_curves_or_fold_runs_leaves_out_only_those_and_the_report_is_unchanged(
         points, tmp_path, monkeypatch, fresh_store):
-    """The README's check restores this way (`benchmarks.readme_results`): the report must not see it."""
+    """The README's check restores the lightest way (`benchmarks.readme_results`): the report must not see it."""
     folder = tmp_path / "published"
     _export(folder)
     tables = {}
-    for curves in (True, False):
-        uri = fresh_store(tmp_path / f"curves_{curves}", monkeypatch)
-        assert published.restore(MlflowStore(), folder, log=lambda s: None, curves=curves).restored == 2
+    for curves, folds in ((True, True), (False, True), (False, False)):
+        uri = fresh_store(tmp_path / f"curves_{curves}_{folds}", monkeypatch)
+        assert published.restore(MlflowStore(), folder, log=lambda s: None, curves=curves,
+                                 folds=folds).restored == 2
         c = MlflowClient(uri)
         exp = c.get_experiment_by_name("mrbench")
         (mlp,) = [p for p in grid_points(uri) if p.data.tags["model"] == "mlp"]
         kids = c.search_runs([exp.experiment_id], f"tags.`mlflow.parentRunId` = '{mlp.info.run_id}'")
-        names = set().union(*(k.data.metrics for k in kids))
-        assert any(n.startswith("curve.") for n in names) == curves
-        assert {"accuracy", "fit_time", "n_test"} <= names
-        tables[curves] = pd.read_csv(compile_report(out=tmp_path / f"r_{curves}", log_to_mlflow=False,
-                                                    make_figures=False).results).drop(columns="run_id")
-    pd.testing.assert_frame_equal(tables[True], tables[False])  # every column but the runs' own ids
+        assert len(kids) == (int(mlp.data.params["n_folds"]) if folds else 0)
+        if folds:
+            names = set().union(*(k.data.metrics for k in kids))
+            assert any(n.startswith("curve.") for n in names) == curves
+            assert {"accuracy", "fit_time", "n_test"} <= names
+        assert len(c.get_metric_history(mlp.info.run_id, "fold_accuracy")) == int(mlp.data.params["n_folds"])
+        tables[curves, folds] = pd.read_csv(compile_report(out=tmp_path / f"r_{curves}_{folds}", log_to_mlflow=False,
+                                                           make_figures=False).results).drop(columns="run_id")
+    pd.testing.assert_frame_equal(tables[True, True], tables[False, True])  # every column but the runs' own ids
+    pd.testing.assert_frame_equal(tables[True, True], tables[False, False])
 
 
 def test_mlflow_and_process_tags_are_never_taken_from_a_file(points, tmp_path, monkeypatch, fresh_store):
