@@ -4,12 +4,15 @@ The README shows what the report says on the points published in docs/results/ (
 checkout restores), not on whatever a maintainer's store holds. This restores them into a
 throw-away store, compiles the report there (no figures, no MLflow run) and prints every
 published cell in the paper's layout and the verdict table; `--write` puts both in place of the
-README's. tests/test_readme_results.py fails when they differ, so a new published point (or one
-that moves a verdict) is caught until this is rerun.
+README's and draws the report's accuracy figures of those cells into docs/results/figures/ (each
+PNG names, in its metadata, a digest of the cells it shows). tests/test_readme_results.py fails
+when any of them differs, so a new published point (or one that moves a verdict) is caught until
+this is rerun.
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import re
 import tempfile
@@ -23,6 +26,9 @@ README = ROOT / "README.md"
 VERDICTS_START = "**The paper's claims at quick, as the report reads them**"
 TABLES_START = "<!-- published tables: written by `python -m benchmarks.readme_results --write` -->"
 TABLES_END = "<!-- end of the published tables -->"
+FIGURES = ROOT / "docs" / "results" / "figures"
+FIGURE_NAMES = ("accuracy_vs_labeled_kfold6", "accuracy_vs_labeled_loo", "accuracy_vs_duration", "accuracy_vs_unlabeled")
+DIGEST_KEY = "Description"  # the PNG text chunk that names the cells a figure shows
 
 
 def compile_published(profile: str, source: str, out: Path):
@@ -91,6 +97,41 @@ def published_tables(results: pd.DataFrame) -> str:
     return "\n\n".join(out)
 
 
+def cells_digest(results: pd.DataFrame) -> str:
+    """sha256 of what the figures show (each cell's place, n, mean, std, paper), rounded so that
+    recompiling the same published points gives the same digest."""
+    cols = ["table", "model", "protocol", "modality", "axis", "value", "n", "mean", "std", "paper"]
+    text = results[cols].to_csv(index=False, float_format="%.4f")
+    return "published cells sha256:" + hashlib.sha256(text.encode()).hexdigest()
+
+
+def write_figures(results: pd.DataFrame, folder: Path = FIGURES) -> list[Path]:
+    """The report's accuracy figures (tables 1-4 by labeled fraction, 5 by window, 6 by pool) of the
+    published cells, as PNGs stamped with `cells_digest`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mrbench.report import figures
+
+    pool = results.loc[results["axis"] == "unlabeled_per_class", "labeled_per_material"].dropna().unique()
+    drawn = dict(zip(FIGURE_NAMES, (
+        figures.labeled_fraction(results, "kfold6", "simulated", "quick"),
+        figures.labeled_fraction(results, "loo", "simulated", "quick"),
+        figures.durations(results, "simulated", "quick"),
+        figures.unlabeled_pool(results, "simulated", "quick", int(pool[0]) if len(pool) == 1 else None))))
+    folder.mkdir(parents=True, exist_ok=True)
+    stamp, paths = {DIGEST_KEY: cells_digest(results), "Software": None}, []
+    for name, fig in drawn.items():
+        if fig is None:
+            continue
+        paths.append(folder / f"{name}.png")
+        fig.savefig(paths[-1], dpi=90, metadata=stamp)
+        plt.close(fig)
+    return paths
+
+
 def replace_tables(readme: str, tables: str) -> str:
     """`readme` with what stands between TABLES_START and TABLES_END replaced by `tables`."""
     if TABLES_START not in readme or TABLES_END not in readme:
@@ -109,6 +150,8 @@ def main(argv=None) -> None:
     tables, table = published_tables(results), verdicts_table(verdicts)
     if args.write:
         README.write_text(replace_verdicts(replace_tables(README.read_text(), tables), table))
+        for path in write_figures(results):
+            print(f"wrote {path.relative_to(ROOT)}")
         measured = int((results["paper_row"].astype(bool) & results["mean"].notna()).sum())
         print(f"wrote the published tables ({measured} of the paper's cells measured) and the verdict "
               f"table ({len(verdicts)} claims) into {README}")

@@ -11,7 +11,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from benchmarks.readme_results import TABLES_END, TABLES_START, compile_published, published_tables
+from benchmarks.readme_results import (DIGEST_KEY, FIGURE_NAMES, FIGURES, TABLES_END, TABLES_START, cells_digest,
+                                       compile_published, published_tables)
 from mrbench.report.tables import verdicts_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -62,6 +63,29 @@ def test_readme_six_tables_are_the_published_points(report):
     measured = results[results["paper_row"].astype(bool) & results["mean"].notna()]
     for table, n in measured.groupby("table").size().items():
         assert re.search(rf"^Table {table} \([^)]+\): {n} of \d+ cells measured$", shown, re.M), table
+
+
+def test_readme_figures_show_the_published_points(report):
+    """Each figure the README shows was drawn from exactly the cells the published points give now."""
+    from PIL import Image
+
+    results, _ = report
+    digest = cells_digest(results)
+    for name in FIGURE_NAMES:
+        assert f"](docs/results/figures/{name}.png)" in README, name
+        with Image.open(FIGURES / f"{name}.png") as png:
+            assert png.text.get(DIGEST_KEY) == digest, (
+                f"{name}.png shows other cells than the published points: run python -m benchmarks.readme_results --write")
+
+
+def test_the_figures_digest_moves_with_any_shown_number(report):
+    results, _ = report
+    measured = results.index[results["mean"].notna()][0]
+    for col, delta in (("mean", 0.01), ("std", 0.01), ("n", 1)):
+        changed = results.copy()
+        changed.loc[measured, col] += delta
+        assert cells_digest(changed) != cells_digest(results), col
+    assert cells_digest(results.copy()) == cells_digest(results)
 
 
 def test_published_tables_mark_what_is_missing():
