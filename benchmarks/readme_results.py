@@ -105,9 +105,19 @@ def cells_digest(results: pd.DataFrame) -> str:
     return "published cells sha256:" + hashlib.sha256(text.encode()).hexdigest()
 
 
+def figure_cells(results: pd.DataFrame, name: str) -> pd.DataFrame:
+    """The rows of `results` that figure `name` draws (its stamp is their digest, so a new point
+    restamps only the figure it appears in)."""
+    axis, protocol = results["axis"], results["protocol"]
+    return results[{"accuracy_vs_labeled_kfold6": (axis == "labeled_pct") & (protocol == "kfold6"),
+                    "accuracy_vs_labeled_loo": (axis == "labeled_pct") & (protocol == "loo"),
+                    "accuracy_vs_duration": axis.isin(["force_temperature_seconds", "contact_mic_seconds"]),
+                    "accuracy_vs_unlabeled": axis == "unlabeled_per_class"}[name]]
+
+
 def write_figures(results: pd.DataFrame, folder: Path = FIGURES) -> list[Path]:
     """The report's accuracy figures (tables 1-4 by labeled fraction, 5 by window, 6 by pool) of the
-    published cells, as PNGs stamped with `cells_digest`."""
+    published cells, as PNGs stamped with the `cells_digest` of the cells each draws."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,12 +132,12 @@ def write_figures(results: pd.DataFrame, folder: Path = FIGURES) -> list[Path]:
         figures.durations(results, "simulated", "quick"),
         figures.unlabeled_pool(results, "simulated", "quick", int(pool[0]) if len(pool) == 1 else None))))
     folder.mkdir(parents=True, exist_ok=True)
-    stamp, paths = {DIGEST_KEY: cells_digest(results), "Software": None}, []
+    paths = []
     for name, fig in drawn.items():
         if fig is None:
             continue
         paths.append(folder / f"{name}.png")
-        fig.savefig(paths[-1], dpi=90, metadata=stamp)
+        fig.savefig(paths[-1], dpi=90, metadata={DIGEST_KEY: cells_digest(figure_cells(results, name)), "Software": None})
         plt.close(fig)
     return paths
 

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from benchmarks.readme_results import (DIGEST_KEY, FIGURE_NAMES, FIGURES, TABLES_END, TABLES_START, cells_digest,
-                                       compile_published, published_tables)
+                                       compile_published, figure_cells, published_tables)
 from mrbench.report.tables import verdicts_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -70,11 +70,12 @@ def test_readme_figures_show_the_published_points(report):
     from PIL import Image
 
     results, _ = report
-    digest = cells_digest(results)
     for name in FIGURE_NAMES:
         assert f"](docs/results/figures/{name}.png)" in README, name
+        shown = figure_cells(results, name)
+        assert len(shown) and shown["mean"].notna().any(), name
         with Image.open(FIGURES / f"{name}.png") as png:
-            assert png.text.get(DIGEST_KEY) == digest, (
+            assert png.text.get(DIGEST_KEY) == cells_digest(shown), (
                 f"{name}.png shows other cells than the published points: run python -m benchmarks.readme_results --write")
 
 
@@ -86,6 +87,10 @@ def test_the_figures_digest_moves_with_any_shown_number(report):
         changed.loc[measured, col] += delta
         assert cells_digest(changed) != cells_digest(results), col
     assert cells_digest(results.copy()) == cells_digest(results)
+    # every measured paper cell is in exactly one figure
+    drawn = pd.concat([figure_cells(results, name) for name in FIGURE_NAMES])
+    assert not drawn.index.duplicated().any()
+    assert set(results.index[results["mean"].notna()]) <= set(drawn.index)
 
 
 def test_published_tables_mark_what_is_missing():
