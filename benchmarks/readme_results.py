@@ -27,7 +27,14 @@ VERDICTS_START = "**The paper's claims at quick, as the report reads them**"
 TABLES_START = "<!-- published tables: written by `python -m benchmarks.readme_results --write` -->"
 TABLES_END = "<!-- end of the published tables -->"
 FIGURES = ROOT / "docs" / "results" / "figures"
-FIGURE_NAMES = ("accuracy_vs_labeled_kfold6", "accuracy_vs_labeled_loo", "accuracy_vs_duration", "accuracy_vs_unlabeled")
+# Which cells each of the report's accuracy figures (`report.build.accuracy_figures`) draws.
+FIGURE_CELLS = {
+    "accuracy_vs_labeled_kfold6": lambda r: (r["axis"] == "labeled_pct") & (r["protocol"] == "kfold6"),
+    "accuracy_vs_labeled_loo": lambda r: (r["axis"] == "labeled_pct") & (r["protocol"] == "loo"),
+    "accuracy_vs_duration": lambda r: r["axis"].isin(["force_temperature_seconds", "contact_mic_seconds"]),
+    "accuracy_vs_unlabeled": lambda r: r["axis"] == "unlabeled_per_class",
+}
+FIGURE_NAMES = tuple(FIGURE_CELLS)
 DIGEST_KEY = "Description"  # the PNG text chunk that names the cells a figure shows
 
 
@@ -79,7 +86,8 @@ def published_tables(results: pd.DataFrame) -> str:
     res = results.assign(value=results["value"].map(value_key)).set_index(["table", "model", "modality", "value"])
     out = []
     for table, layout in layouts().items():
-        blocks, measured, cells = [], 0, 0
+        blocks, measured = [], 0
+        cells = sum(len(b.rows) * len(b.columns) for b in layout.blocks)
         for block in layout.blocks:
             cols = [f"{v} %" if block.axis == "labeled_pct" else (f"{v} s" if block.axis.endswith("seconds") else v)
                     for v in block.columns]
@@ -88,7 +96,7 @@ def published_tables(results: pd.DataFrame) -> str:
                 tds = []
                 for v in block.columns:
                     r = res.loc[(table, model, modality, v)]
-                    measured, cells = measured + int(pd.notna(r["mean"])), cells + 1
+                    measured += int(pd.notna(r["mean"]))
                     tds.append(f"{r['mean']:.1f} ({r['paper']:.1f})" if pd.notna(r["mean"]) else f"— ({r['paper']:.1f})")
                 lines.append(f"| {model_label(model)} {modality_short(modality)} | " + " | ".join(tds) + " |")
             blocks.append("\n".join(lines))
@@ -108,11 +116,7 @@ def cells_digest(results: pd.DataFrame) -> str:
 def figure_cells(results: pd.DataFrame, name: str) -> pd.DataFrame:
     """The rows of `results` that figure `name` draws (its stamp is their digest, so a new point
     restamps only the figure it appears in)."""
-    axis, protocol = results["axis"], results["protocol"]
-    return results[{"accuracy_vs_labeled_kfold6": (axis == "labeled_pct") & (protocol == "kfold6"),
-                    "accuracy_vs_labeled_loo": (axis == "labeled_pct") & (protocol == "loo"),
-                    "accuracy_vs_duration": axis.isin(["force_temperature_seconds", "contact_mic_seconds"]),
-                    "accuracy_vs_unlabeled": axis == "unlabeled_per_class"}[name]]
+    return results[FIGURE_CELLS[name](results)]
 
 
 def write_figures(results: pd.DataFrame, folder: Path = FIGURES) -> list[Path]:
@@ -123,22 +127,19 @@ def write_figures(results: pd.DataFrame, folder: Path = FIGURES) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mrbench.report import figures
+    from mrbench.report.build import accuracy_figures
 
-    pool = results.loc[results["axis"] == "unlabeled_per_class", "labeled_per_material"].dropna().unique()
-    drawn = dict(zip(FIGURE_NAMES, (
-        figures.labeled_fraction(results, "kfold6", "simulated", "quick"),
-        figures.labeled_fraction(results, "loo", "simulated", "quick"),
-        figures.durations(results, "simulated", "quick"),
-        figures.unlabeled_pool(results, "simulated", "quick", int(pool[0]) if len(pool) == 1 else None))))
+    pool = results.loc[FIGURE_CELLS["accuracy_vs_unlabeled"](results), "labeled_per_material"].dropna().unique()
+    drawn = accuracy_figures(results, "simulated", "quick", int(pool[0]) if len(pool) == 1 else None)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fig in drawn.items():
-        if fig is None:
+    for name in FIGURE_NAMES:
+        if drawn[name] is None:
             continue
         paths.append(folder / f"{name}.png")
-        fig.savefig(paths[-1], dpi=90, metadata={DIGEST_KEY: cells_digest(figure_cells(results, name)), "Software": None})
-        plt.close(fig)
+        drawn[name].savefig(paths[-1], dpi=90, metadata={DIGEST_KEY: cells_digest(figure_cells(results, name)),
+                                                         "Software": None})
+        plt.close(drawn[name])
     return paths
 
 

@@ -87,6 +87,10 @@ def test_the_figures_digest_moves_with_any_shown_number(report):
         changed.loc[measured, col] += delta
         assert cells_digest(changed) != cells_digest(results), col
     assert cells_digest(results.copy()) == cells_digest(results)
+    # the report's own cell-drawn figures, each with its cells named here
+    from mrbench.report.build import accuracy_figures
+
+    assert tuple(accuracy_figures(results.iloc[:0], "simulated", "quick", None)) == FIGURE_NAMES
     # every measured paper cell is in exactly one figure
     drawn = pd.concat([figure_cells(results, name) for name in FIGURE_NAMES])
     assert not drawn.index.duplicated().any()

@@ -83,12 +83,20 @@ def _confusions(store: collect.Store, cells: pd.DataFrame) -> list[tuple[str, pd
     return out
 
 
-def _figures(store, cells, folder: Path, source: str, profile: str, pool_labeled: int | None) -> list[Path]:
-    made = {
+def accuracy_figures(cells, source: str, profile: str, pool_labeled: int | None) -> dict:
+    """The figures drawn from the cells alone (name -> figure, None where there is nothing to
+    draw); the README draws these from the published points too (benchmarks/readme_results.py)."""
+    return {
         "accuracy_vs_labeled_kfold6": figures.labeled_fraction(cells, "kfold6", source, profile),
         "accuracy_vs_labeled_loo": figures.labeled_fraction(cells, "loo", source, profile),
         "accuracy_vs_duration": figures.durations(cells, source, profile),
         "accuracy_vs_unlabeled": figures.unlabeled_pool(cells, source, profile, pool_labeled),
+    }
+
+
+def _figures(store, cells, folder: Path, source: str, profile: str, pool_labeled: int | None) -> list[Path]:
+    made = {
+        **accuracy_figures(cells, source, profile, pool_labeled),
         "loo_per_object": figures.loo_objects(_per_object(store, cells), source, profile),
         "confusion_matrices": figures.confusions(_confusions(store, cells), source, profile),
     }
