@@ -65,7 +65,7 @@ AUTH_CONFIG_ENV = "MLFLOW_AUTH_CONFIG_PATH"
 STORE_ENV = "MLFLOW_BACKEND_STORE_URI"  # `mlflow server` reads --backend-store-uri from it
 SECRET_KEY_ENV = "MLFLOW_FLASK_SERVER_SECRET_KEY"  # CSRF key the basic-auth app requires
 DEFAULT_PERMISSION = "READ"  # MLflow's default: other users read; the admin grants EDIT
-# MLflow checks the password (scrypt, ~0.3 s of the server's CPU) on every request unless it caches
+# MLflow checks the password (scrypt, slow by design) on every request unless it caches
 # successful logins; a worker makes dozens of requests per grid point. A password changed or a
 # user deleted through the API is refused by every server process within this many seconds.
 AUTH_CACHE_SECONDS = 60

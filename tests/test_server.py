@@ -187,7 +187,7 @@ def test_generated_auth_config_holds_no_secret(auth_env):
     assert a.config_path == auth_env / "mlruns" / "basic_auth.ini" and PASSWORD not in text
     assert f"database_uri = sqlite:///{auth_env / 'mlruns' / 'basic_auth.db'}" in text
     assert stat.S_IMODE(a.config_path.stat().st_mode) == 0o600
-    # as MLflow's auth app reads it: logins cached (a password check is ~0.3 s of server CPU per request)
+    # as MLflow's auth app reads it: logins cached (else every request pays a scrypt password check)
     from mlflow.server.auth.config import read_auth_config
 
     with pytest.MonkeyPatch.context() as mp:
