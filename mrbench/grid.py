@@ -105,6 +105,37 @@ def points(overrides: list[str]) -> list[GridPoint]:
     return out
 
 
+def fill_keys(points: list[GridPoint], say=lambda text: None) -> int:
+    """Give the points whose key waits on their data's fingerprint (windows this machine has
+    never read: a fresh clone, a new window length) their key, reading each such data set once,
+    into the same on-disk cache the point itself reads, so the store can say which points are
+    finished before any sweep starts. Data that cannot be read is left to the point's own run,
+    which reports it. Returns how many data sets were read."""
+    from mrbench.data.sources import clear_memo
+    from mrbench.fingerprints import data_identity
+    from mrbench.runner import load_windows_of, run_key
+
+    waiting: dict[str, list[GridPoint]] = {}
+    for p in points:
+        ident = data_identity(p.cfg) if p.key is None else None
+        if ident is not None:
+            waiting.setdefault(ident, []).append(p)
+    for i, group in enumerate(waiting.values()):
+        cfg = group[0].cfg
+        say(f"reading the {cfg.data.source} windows of {float(cfg.ft_seconds):g} s force/temperature, "
+            f"{float(cfg.mic_seconds):g} s microphone ({i + 1}/{len(waiting)}) for the store keys of "
+            f"{len(group)} grid point(s): once per machine")
+        try:
+            fingerprint = load_windows_of(cfg).fingerprint
+        except Exception:  # noqa: BLE001 - its own run says what is wrong with the data
+            continue
+        for p in group:
+            p.key = run_key(p.cfg, p.model_name, fingerprint)
+    if waiting:
+        clear_memo()  # the simulated recordings are gigabytes; the sweeps read the cached windows
+    return len(waiting)
+
+
 def _compose_job(job: list[str], cache: dict) -> DictConfig:
     """Hydra's composition of one job, composing each distinct set of config-group choices
     once and setting the job's scalar values on a copy (what Hydra's own merge does)."""
@@ -146,14 +177,21 @@ def blocks(pending: list[GridPoint], all_points: list[GridPoint]) -> list[list[s
     sweep (one empty list) when nothing is finished, else one sweep per group of points that
     differ only in their last swept value (a command-line value replaces the experiment's
     sweep of that key)."""
+    return [overrides for overrides, _ in block_groups(pending, all_points)]
+
+
+def block_groups(pending: list[GridPoint], all_points: list[GridPoint]) -> list[tuple[list[str], list[GridPoint]]]:
+    """`blocks`, each with the points its sweep launches (in the sweep's order)."""
     if len(pending) == len(all_points):
-        return [[]]
+        return [([], list(pending))]
     swept = _swept_keys(all_points)
     if not swept:
-        return [[]] if pending else []
-    groups: dict[tuple[str, ...], list[str]] = {}
+        return [([], list(pending))] if pending else []
+    groups: dict[tuple[str, ...], tuple[list[str], list[GridPoint]]] = {}
     for p in pending:
         chosen = dict(o.partition("=")[::2] for o in p.overrides)
         head = tuple(f"{k}={chosen[k]}" for k in swept[:-1])
-        groups.setdefault(head, []).append(chosen[swept[-1]])
-    return [[*head, f"{swept[-1]}={','.join(lasts)}"] for head, lasts in groups.items()]
+        lasts, members = groups.setdefault(head, ([], []))
+        lasts.append(chosen[swept[-1]])
+        members.append(p)
+    return [([*head, f"{swept[-1]}={','.join(lasts)}"], members) for head, (lasts, members) in groups.items()]

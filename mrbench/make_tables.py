@@ -15,6 +15,7 @@ import sys
 import time
 
 from mrbench.interrupts import STOPPED
+from mrbench.tables_eta import Eta, launcher_workers, store_runs, sweeps_eta
 
 
 STOP_GRACE_S = 10.0  # a sweep that had the terminal's Ctrl-C too gets this long to record its point KILLED
@@ -81,17 +82,34 @@ def with_original(table: int, profile: str, extra: list[str]) -> list[str]:
     return [f"model={','.join(models + [f'original_{m}' for m in models if f'original_{m}' in have])}"]
 
 
-def pending_blocks(table: int, profile: str, extra: list[str], store) -> tuple[int, int, list[list[str]]]:
-    """(points in the table, points already finished, override blocks launching the rest)."""
+def table_points(table: int, profile: str, extra: list[str]) -> list:
+    """The table's grid points (`mrbench.grid`), composed once for the whole run."""
     from mrbench import grid
 
-    points = grid.table_points(table, profile, _config_overrides(extra))
+    return grid.table_points(table, profile, _config_overrides(extra))
+
+
+def pending_groups(table: int, points: list, store) -> tuple[int, int, list[tuple[list[str], list]]]:
+    """(points in the table, points already finished, the sweeps launching the rest: each its
+    override block and its points)."""
+    from mrbench import grid
+
     finished = store.finished_runs([p.key for p in points if p.key])
     for run in finished.values():  # a point reused from another table (table 5 from table 1)
         if str(table) not in run.data.tags.get("tables", "").split(","):
             store.add_table(run.info.run_id, table)
     pending = [p for p in points if p.key not in finished]
-    return len(points), len(points) - len(pending), grid.blocks(pending, points)
+    return len(points), len(points) - len(pending), grid.block_groups(pending, points)
+
+
+def _eta(groups: list[tuple[list[str], list]], workers: int, store) -> Eta:
+    """`tables_eta`'s estimate of these sweeps; an estimate that fails is no estimate, never a stop."""
+    from mrbench.cpu import cpu_summary
+
+    try:
+        return sweeps_eta([pts for _, pts in groups], workers, store_runs(store), cpu_summary())
+    except Exception:
+        return Eta(n_points=sum(len(pts) for _, pts in groups))
 
 
 def _failed_lines(output_dirs: list[str]) -> list[str]:
@@ -124,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.with_original and not os.environ.get("MRBENCH_ORIGINAL"):
         ap.error("--with-original runs the authors' code from your clone: set MRBENCH_ORIGINAL=/path/to/mr-gan "
                  "(make tables ORIGINAL=/path/to/mr-gan)")
+    from mrbench import grid
     from mrbench.config import register
     from mrbench.mlflow_store import MlflowStore
     from mrbench.results_store import StoreError
@@ -146,18 +165,33 @@ def main(argv: list[str] | None = None) -> int:
                   flush=True)
     tables = [int(t) for t in args.tables.split(",") if t]
     extra = data_overrides(args.data, args.data_root) + list(args.overrides)
+    table_extra = {t: extra + (with_original(t, args.profile, extra) if args.with_original else []) for t in tables}
+    points = {t: table_points(t, args.profile, table_extra[t]) for t in tables}
+    grid.fill_keys([p for t in tables for p in points[t]], say=lambda s: print(f"== make tables: {s}", flush=True))
+    workers = launcher_workers(extra)
+    plans = {t: pending_groups(t, points[t], store) for t in tables}
+    etas = {t: _eta(plans[t][2], workers, store) for t in tables}
+    if tables:
+        n_all, done_all = sum(p[0] for p in plans.values()), sum(p[1] for p in plans.values())
+        print(f"== make tables: {len(tables)} table(s), {n_all} grid points, {done_all} already finished, "
+              f"{n_all - done_all} to run; {sum(etas.values(), Eta()).describe()} with {workers} point(s) at a time "
+              "(from the finished runs in the store; each point's own estimate and epoch ETA follow)", flush=True)
     t0 = time.perf_counter()
     failures: dict[int, list[str]] = {}
     for i, table in enumerate(tables):
-        table_extra = extra + (with_original(table, args.profile, extra) if args.with_original else [])
-        n, done, blocks = pending_blocks(table, args.profile, table_extra, store)
-        elapsed = time.perf_counter() - t0
+        if i:  # asked again: other workers may have finished points since
+            plans[table] = pending_groups(table, points[table], store)
+            etas[table] = _eta(plans[table][2], workers, store)
+        n, done, groups = plans[table]
+        left = sum((etas[t] for t in tables[i:]), Eta())
+        ahead = f", all tables left: {left.describe(lead='')}" if i + 1 < len(tables) else ""
         print(f"== make tables: table {table} ({i + 1}/{len(tables)}): {n} grid points, {done} already finished, "
-              f"{n - done} to run; elapsed {_fmt(elapsed)}", flush=True)
+              f"{n - done} to run; {etas[table].describe()}{ahead}; elapsed {_fmt(time.perf_counter() - t0)}",
+              flush=True)
         dirs = []
-        for j, block in enumerate(blocks):
+        for j, (block, _) in enumerate(groups):
             sweep_dir = os.path.abspath(f"multirun/make-tables/{time.strftime('%Y-%m-%d_%H-%M-%S')}-t{table}-{j}")
-            cmd = sweep_command(table, args.profile, [*table_extra, *block, f"hydra.sweep.dir={sweep_dir}"])
+            cmd = sweep_command(table, args.profile, [*table_extra[table], *block, f"hydra.sweep.dir={sweep_dir}"])
             rc = run_sweep(cmd)
             dirs.append(sweep_dir)
             if rc in STOPPED or rc < 0:

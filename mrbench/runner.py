@@ -168,10 +168,9 @@ def build_estimator(model_cfg: DictConfig | dict):
     return est
 
 
-def load_features(cfg: DictConfig):
-    """Windows and the feature matrix for this grid point (both cached on disk)."""
+def load_windows_of(cfg: DictConfig):
+    """This grid point's windows (cached on disk), their fingerprint remembered for its key."""
     from mrbench.data.sources import load_windows
-    from mrbench.features import cached_features
 
     windows = load_windows(
         cfg.data.source, root=cfg.data.root, ft_seconds=float(cfg.ft_seconds), mic_seconds=float(cfg.mic_seconds),
@@ -179,6 +178,14 @@ def load_features(cfg: DictConfig):
         seed=int(cfg.data.seed), cache_dir=cfg.cache_dir,
     )
     fingerprints.remember(cfg, windows.fingerprint)
+    return windows
+
+
+def load_features(cfg: DictConfig):
+    """Windows and the feature matrix for this grid point (both cached on disk)."""
+    from mrbench.features import cached_features
+
+    windows = load_windows_of(cfg)
     X = cached_features(windows, cfg.modality.name, cfg.cache_dir)
     return windows, X
 

@@ -237,7 +237,9 @@ def test_make_tables_stops_when_its_sweep_was_stopped(store, monkeypatch, capsys
 
     calls = []
     monkeypatch.setattr(make_tables, "run_sweep", lambda cmd: calls.append(cmd) or rc)
-    monkeypatch.setattr(make_tables, "pending_blocks", lambda *a: (2, 0, [["modality=force"], ["modality=temperature"]]))
+    monkeypatch.setattr(make_tables, "table_points", lambda *a: [])
+    monkeypatch.setattr(make_tables, "pending_groups",
+                        lambda *a: (2, 0, [(["modality=force"], []), (["modality=temperature"], [])]))
     expected = 143 if rc == -15 else rc
     assert make_tables.main(["--profile", "smoke", "--tables", "1,2", "--no-report", "--no-published"]) == expected
     assert len(calls) == 1, "make tables went on to the next sweep"
