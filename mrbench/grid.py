@@ -172,16 +172,11 @@ def _swept_keys(all_points: list[GridPoint]) -> list[str]:
     return [k for k, v in values.items() if len(v) > 1]
 
 
-def blocks(pending: list[GridPoint], all_points: list[GridPoint]) -> list[list[str]]:
-    """Command-line override lists that launch exactly `pending` as Hydra sweeps: the whole
-    sweep (one empty list) when nothing is finished, else one sweep per group of points that
-    differ only in their last swept value (a command-line value replaces the experiment's
-    sweep of that key)."""
-    return [overrides for overrides, _ in block_groups(pending, all_points)]
-
-
 def block_groups(pending: list[GridPoint], all_points: list[GridPoint]) -> list[tuple[list[str], list[GridPoint]]]:
-    """`blocks`, each with the points its sweep launches (in the sweep's order)."""
+    """Command-line override lists that launch exactly `pending` as Hydra sweeps, each with the
+    points it launches (in the sweep's order): the whole sweep (one empty list) when nothing is
+    finished, else one sweep per group of points that differ only in their last swept value (a
+    command-line value replaces the experiment's sweep of that key)."""
     if len(pending) == len(all_points):
         return [([], list(pending))]
     swept = _swept_keys(all_points)

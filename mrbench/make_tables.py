@@ -102,12 +102,13 @@ def pending_groups(table: int, points: list, store) -> tuple[int, int, list[tupl
     return len(points), len(points) - len(pending), grid.block_groups(pending, points)
 
 
-def _eta(groups: list[tuple[list[str], list]], workers: int, store) -> Eta:
-    """`tables_eta`'s estimate of these sweeps; an estimate that fails is no estimate, never a stop."""
+def _eta(groups: list[tuple[list[str], list]], workers: int, runs_for) -> Eta:
+    """`tables_eta`'s estimate of these sweeps from `runs_for` (`tables_eta.store_runs`); an
+    estimate that fails is no estimate, never a stop."""
     from mrbench.cpu import cpu_summary
 
     try:
-        return sweeps_eta([pts for _, pts in groups], workers, store_runs(store), cpu_summary())
+        return sweeps_eta([pts for _, pts in groups], workers, runs_for, cpu_summary())
     except Exception:
         return Eta(n_points=sum(len(pts) for _, pts in groups))
 
@@ -170,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
     grid.fill_keys([p for t in tables for p in points[t]], say=lambda s: print(f"== make tables: {s}", flush=True))
     workers = launcher_workers(extra)
     plans = {t: pending_groups(t, points[t], store) for t in tables}
-    etas = {t: _eta(plans[t][2], workers, store) for t in tables}
+    runs_now = store_runs(store)  # one query per model and profile for the whole first estimate
+    etas = {t: _eta(plans[t][2], workers, runs_now) for t in tables}
     if tables:
         n_all, done_all = sum(p[0] for p in plans.values()), sum(p[1] for p in plans.values())
         print(f"== make tables: {len(tables)} table(s), {n_all} grid points, {done_all} already finished, "
@@ -181,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     for i, table in enumerate(tables):
         if i:  # asked again: other workers may have finished points since
             plans[table] = pending_groups(table, points[table], store)
-            etas[table] = _eta(plans[table][2], workers, store)
+            etas[table] = _eta(plans[table][2], workers, store_runs(store))
         n, done, groups = plans[table]
         left = sum((etas[t] for t in tables[i:]), Eta())
         ahead = f", all tables left: {left.describe(lead='')}" if i + 1 < len(tables) else ""

@@ -190,12 +190,18 @@ def load_features(cfg: DictConfig):
     return windows, X
 
 
-def folds_of(cfg: DictConfig, y: np.ndarray, groups: np.ndarray):
+def max_folds_of(cfg: DictConfig) -> int | None:
+    """How many of the protocol's folds a grid point evaluates: the protocol's own cap, else its
+    profile's (None: all)."""
     max_folds = cfg.protocol.max_folds
     if max_folds is None:
         max_folds = (cfg.profile.max_folds or {}).get(cfg.protocol.name)
+    return max_folds
+
+
+def folds_of(cfg: DictConfig, y: np.ndarray, groups: np.ndarray):
     return make_folds(y, groups, cfg.protocol.name, float(cfg.labeled_pct), int(cfg.seed),
-                      unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds,
+                      unlabeled_per_class=cfg.unlabeled_per_class, max_folds=max_folds_of(cfg),
                       cap_pool=bool(cfg.profile.get("cap_unlabeled_pool", False)))
 
 
@@ -243,8 +249,7 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     """What is about to run, and how long it should take (from earlier runs in the store)."""
     what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name} "
             f"({width:,} features), {cfg.protocol.name}")
-    labels = time_estimate.labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct,
-                                                       "unlabeled_per_class": cfg.unlabeled_per_class}))
+    labels = time_estimate.labels_of_config(cfg)
     try:
         runs = store.finished_fold_times({"model": model_name, "profile": cfg.profile.name})  # every protocol
         guess = time_estimate.estimate(runs, width, labels, n_folds, workers, protocol=cfg.protocol.name,

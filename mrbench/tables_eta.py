@@ -66,12 +66,11 @@ def launcher_workers(overrides: Iterable[str]) -> int:
 
 
 def n_folds(cfg) -> int | None:
-    """Folds the runner will evaluate: the protocol's, cut to the profile's `max_folds` (as
-    `runner.folds_of` asks); None for leave-one-object-out on files whose objects are not known
+    """Folds the runner will evaluate: the protocol's, cut to `runner.max_folds_of`; None for leave-one-object-out on files whose objects are not known
     before loading them."""
-    cap = cfg.protocol.max_folds
-    if cap is None:
-        cap = (cfg.profile.max_folds or {}).get(cfg.protocol.name)
+    from mrbench.runner import max_folds_of
+
+    cap = max_folds_of(cfg)
     total = PROTOCOL_FOLDS.get(cfg.protocol.name)
     if total is None and cfg.data.source == "simulated":
         total = 6 * int(cfg.data.objects_per_material)  # one fold per object
@@ -89,15 +88,12 @@ def fold_workers(cfg) -> int:
 
 def point_estimate(point, runs: list, cpu: str) -> time_estimate.Estimate | None:
     """The runner's first estimate for one grid point (`grid.GridPoint`), from `runs`."""
-    from mrbench import tracking
-
     cfg = point.cfg
     folds = n_folds(cfg)
     if folds is None:
         return None
     width = time_estimate.feature_width(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds))
-    labels = time_estimate.labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct,
-                                                       "unlabeled_per_class": cfg.unlabeled_per_class}))
+    labels = time_estimate.labels_of_config(cfg)
     return time_estimate.estimate(runs, width, labels, folds, fold_workers(cfg), protocol=cfg.protocol.name,
                                   cpu=cpu)
 

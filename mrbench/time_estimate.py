@@ -45,6 +45,13 @@ def labels_of(params: dict[str, str]) -> str:
     return f"{params['labeled_pct']}|{params.get('unlabeled_per_class', 'None')}"
 
 
+def labels_of_config(cfg) -> str:
+    """`labels_of` a grid point's config, before it has params."""
+    from mrbench import tracking
+
+    return labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct, "unlabeled_per_class": cfg.unlabeled_per_class}))
+
+
 @dataclass(frozen=True)
 class FinishedRun:
     """What the estimate needs of one finished run."""

@@ -106,5 +106,5 @@ def test_make_tables_counts_a_finished_point_this_machine_never_read_and_launche
 def test_an_estimate_that_fails_never_stops_make_tables(monkeypatch):
     monkeypatch.setattr(make_tables, "sweeps_eta", lambda *a: 1 / 0)
     pts = [object(), object()]
-    assert make_tables._eta([([], pts)], 2, store=None) == Eta(n_points=2)
+    assert make_tables._eta([([], pts)], 2, runs_for=None) == Eta(n_points=2)
     assert tables_eta.duration(59) == "59 min" and tables_eta.duration(150) == "2.5 h"
