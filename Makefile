@@ -14,7 +14,7 @@ PYTEST_ARGS ?=
 TEST_WORKERS ?= 2
 BENCH_ARGS ?=
 
-.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish
+.PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish precision-study
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -57,6 +57,11 @@ tables: $(STAMP)
 
 # Write the store's finished grid points of PROFILE into docs/results/<profile>-simulated/ (commit
 # them: `make tables` restores them first on any checkout, so the tables build up over sessions).
+# bf16 against float32 at the quick budget, paired fold by fold (hours; resumable; STUDY_ARGS e.g.
+# --precision float32 --stop-after 18:00). `python -m benchmarks.precision_study compare` prints the verdict.
+precision-study: $(STAMP) jemalloc
+	$(PRELOAD) $(PY) -m benchmarks.precision_study run $(STUDY_ARGS)
+
 publish: $(STAMP)
 	$(PY) -m mrbench.published export --profile $(PROFILE) --source $(if $(filter mreo,$(DATA)),mreo,simulated)
 

@@ -42,8 +42,11 @@ class PublishedError(ValueError):
     """A published file that cannot be restored; the message names the file and the fix."""
 
 
-def folder_for(profile: str, source: str, root: Path = PUBLISHED_DIR) -> Path:
-    return Path(root) / f"{profile}-{source}"
+def folder_for(profile: str, source: str, root: Path = PUBLISHED_DIR, experiment: str = "mrbench") -> Path:
+    """The tables' points sit in <profile>-<source>; another experiment's (a study kept out of
+    the tables, e.g. the bf16 twins) in <experiment>-<profile>-<source>."""
+    name = f"{profile}-{source}" if experiment == "mrbench" else f"{experiment}-{profile}-{source}"
+    return Path(root) / name
 
 
 def _kept_tags(tags: dict[str, str]) -> dict[str, str]:
@@ -434,19 +437,21 @@ def main(argv: list[str] | None = None) -> int:
         p = sub.add_parser(name, help=text)
         p.add_argument("--profile", default="quick", choices=["paper", "quick", "smoke"])
         p.add_argument("--source", default="simulated", choices=["simulated", "mreo"])
+        p.add_argument("--experiment", default="mrbench",
+                       help="the store's experiment: mrbench (the tables'), or a study's own, e.g. precision_check")
         p.add_argument("--folder", type=Path, default=None,
-                       help="default: docs/results/<profile>-<source>")
+                       help="default: docs/results/<profile>-<source>, or <experiment>-<profile>-<source>")
     args = ap.parse_args(argv)
-    folder = args.folder or folder_for(args.profile, args.source)
+    folder = args.folder or folder_for(args.profile, args.source, experiment=args.experiment)
     try:
         if args.cmd == "export":
-            export(args.profile, args.source, folder)
+            export(args.profile, args.source, folder, experiment=args.experiment)
             return 0
         from mrbench.config import register
         from mrbench.mlflow_store import MlflowStore
 
         register()
-        store = MlflowStore()
+        store = MlflowStore(experiment_name=args.experiment)
         store.check()
         s = restore(store, folder)
         if not (s.restored or s.present or s.stale or s.invalid):

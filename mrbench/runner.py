@@ -36,8 +36,8 @@ from mrbench.results_store import Busy, Claim, Finished
 POOL_MIN_TOUCHES = 1000
 
 # Config keys that do not change a result: they are left out of the cache key.
-_NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs",
-               "stale_hours", "batch_folds")
+NOT_IN_KEY = ("force", "experiment_name", "cache_dir", "device", "table", "window_step", "threads", "fold_jobs",
+              "stale_hours", "batch_folds")
 
 
 @dataclass
@@ -146,7 +146,7 @@ def run_key(cfg: DictConfig, model_name: str, fingerprint: str | None) -> str | 
     if fingerprint is None:
         return None
     resolved = OmegaConf.to_container(cfg, resolve=True)
-    for k in _NOT_IN_KEY:
+    for k in NOT_IN_KEY:
         resolved.pop(k, None)
     if isinstance(resolved.get("profile"), dict):
         resolved["profile"].pop("model_params", None)

@@ -224,6 +224,24 @@ def test_the_command_line_exports_and_restores(points, tmp_path, monkeypatch, fr
     assert "2 restored" in capsys.readouterr().out
 
 
+def test_a_study_kept_out_of_the_tables_round_trips_in_its_own_experiment(points, tmp_path, monkeypatch,
+                                                                         fresh_store, capsys):
+    assert published.folder_for("quick", "simulated").name == "quick-simulated"
+    assert published.folder_for("quick", "simulated", experiment="precision_check").name == \
+        "precision_check-quick-simulated"
+    folder, again = tmp_path / "study", tmp_path / "study-again"
+    assert published.main(["export", "--profile", "smoke", "--folder", str(folder)]) == 0
+    uri = fresh_store(tmp_path / "other", monkeypatch)
+    assert published.main(["restore", "--profile", "smoke", "--experiment", "precision_check",
+                           "--folder", str(folder)]) == 0
+    assert "2 restored" in capsys.readouterr().out
+    assert grid_points(uri) == []  # nothing in the tables' experiment
+    assert published.main(["export", "--profile", "smoke", "--experiment", "precision_check",
+                           "--folder", str(again)]) == 0
+    assert "2 grid point(s) written" in capsys.readouterr().out
+    assert sorted(p.name for p in again.iterdir()) == sorted(p.name for p in folder.iterdir())
+
+
 def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp_path, monkeypatch,
                                                                       fresh_store, capsys):
     from mrbench import make_tables

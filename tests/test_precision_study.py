@@ -1,0 +1,45 @@
+"""The bf16 study's driver: which points it runs, in which experiment, and where bf16 is refused."""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks import precision_study  # noqa: E402
+
+
+def _launched(precision, path, stop_after=None):
+    calls = []
+    precision_study.run(precision, 2, stop_after, path, launch=lambda cmd, **kw: calls.append(cmd) or 0)
+    return [dict(a.split("=", 1) for a in cmd[3:] if "=" in a) for cmd in calls]
+
+
+def test_the_study_is_4_cells_by_all_6_folds_by_2_seeds_each_float32_before_its_twin_seed_0_first():
+    runs = _launched("both", "avx512_bf16")
+    assert len(runs) == 16
+    assert [(r["seed"], r["model.precision"]) for r in runs[:2]] == [("0", "float32"), ("0", "bfloat16")]
+    assert runs[0]["modality"] == runs[1]["modality"] and runs[0]["labeled_pct"] == runs[1]["labeled_pct"]
+    assert {r["seed"] for r in runs[:8]} == {"0"}
+    cells = {(r["modality"], r["labeled_pct"]) for r in runs}
+    assert len(cells) == 4 and {(c, r["seed"]) for r in runs for c in [(r["modality"], r["labeled_pct"])]} == \
+        {(c, s) for c in cells for s in "01"}
+    for r in runs:  # table 1's 6-fold points at the quick budget, all six folds, out of the tables' experiment
+        assert r["+experiment"] == "table1" and r["profile"] == "quick" and r["profile.max_folds.kfold6"] == "6"
+        assert r["experiment_name"] == "precision_check" and r["threads"] == "1" and r["fold_jobs"] == "2"
+
+
+def test_a_cpu_without_bf16_matmuls_runs_only_the_float32_halves(capsys):
+    runs = _launched("both", "none")
+    assert len(runs) == 8 and {r["model.precision"] for r in runs} == {"float32"}
+    assert "no bf16 matmuls" in capsys.readouterr().out
+
+
+def test_no_point_starts_after_the_stop_time(capsys):
+    assert _launched("float32", "amx", stop_after=(0, 0)) == []
+    assert "8 point(s) not started" in capsys.readouterr().out
+
+
+def test_a_stop_time_that_is_not_a_time_of_day_is_refused():
+    assert precision_study.clock("18:25") == (18, 25)
+    with pytest.raises(SystemExit):
+        precision_study.main(["run", "--stop-after", "25:00"])
