@@ -15,8 +15,8 @@ Every point is an ordinary grid point, so the study resumes where it stopped: a 
 found in the store and skipped. Work takes hours, so it spreads over machines and sessions:
 float32 halves run anywhere, bf16 halves only where the CPU has bf16 matmuls (AMX or
 avx512_bf16; elsewhere torch emulates them ~10x slower). Publish with `python -m
-mrbench.published export --profile quick --experiment precision_check`; a fresh checkout restores
-it (`restore` with the same arguments), then `compare`.
+mrbench.published export --profile quick --experiment precision_check`; `run` restores that folder
+into the store before it starts (a fresh checkout: `restore` with the same arguments, then `compare`).
 
     python -m benchmarks.precision_study run [--precision float32|bfloat16|both] [--stop-after HH:MM]
     python -m benchmarks.precision_study compare
@@ -102,6 +102,8 @@ def main(argv=None) -> int:
     r = sub.add_parser("run", help="run (or skip, when finished) the study's grid points")
     r.add_argument("--precision", choices=("float32", "bfloat16", "both"), default="both")
     r.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="fold processes per point")
+    r.add_argument("--no-published", action="store_true",
+                   help="do not restore docs/results/precision_check-quick-simulated/ into the store first")
     r.add_argument("--stop-after", type=clock, help="HH:MM UTC today: start no point after it (a session's end)")
     sub.add_parser("compare", help="pair the finished points and print the difference and its interval")
     args = ap.parse_args(argv)
@@ -112,8 +114,25 @@ def main(argv=None) -> int:
                                   "--baseline", "float32"])
     from mrbench.cpu import bf16_path
 
+    if not args.no_published:
+        restore_published()
     run(args.precision, args.jobs, args.stop_after, bf16_path())
     return 0
+
+
+def restore_published() -> None:
+    """Bring the study's published points into the store first, as `make tables` does with the
+    tables': on a fresh checkout nothing already measured is trained again."""
+    from mrbench import published
+    from mrbench.config import register
+    from mrbench.mlflow_store import MlflowStore
+
+    register()
+    store = MlflowStore(experiment_name=STUDY_EXPERIMENT)
+    store.check()
+    s = published.restore(store, published.folder_for("quick", "simulated", experiment=STUDY_EXPERIMENT))
+    for line in s.stale:
+        print(f"  stale (rerun): {line}")
 
 
 if __name__ == "__main__":

@@ -43,3 +43,34 @@ def test_a_stop_time_that_is_not_a_time_of_day_is_refused():
     assert precision_study.clock("18:25") == (18, 25)
     with pytest.raises(SystemExit):
         precision_study.main(["run", "--stop-after", "25:00"])
+
+
+def test_the_published_study_restores_and_the_readme_quotes_its_pooled_difference(tmp_path, monkeypatch,
+                                                                                   fresh_store):
+    """The study's points in docs/results/ are this checkout's (nothing stale or unreadable), and the
+    README's interim figures are what they give, not typed in by hand."""
+    import numpy as np
+    from mlflow import MlflowClient
+
+    from benchmarks import compare_runs
+    from mrbench import published
+    from mrbench.config import register
+    from mrbench.mlflow_store import MlflowStore
+
+    folder = published.folder_for("quick", "simulated", experiment=precision_study.STUDY_EXPERIMENT)
+    if not any(folder.glob("*.json")):
+        pytest.skip("no study point published yet")
+    uri = fresh_store(tmp_path, monkeypatch)
+    register()
+    s = published.restore(MlflowStore(experiment_name=precision_study.STUDY_EXPERIMENT), folder, log=lambda m: None)
+    assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
+    _, pairs = compare_runs.collect(MlflowClient(uri), [precision_study.STUDY_EXPERIMENT], "model.precision",
+                                    "float32")
+    if not pairs:
+        pytest.skip("no cell has both halves yet")
+    d = 100 * np.concatenate([q.b - q.a for q in pairs])
+    lo, hi = compare_runs.interval(d, 0.0)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = " ".join(readme[readme.index("**bf16's accuracy"):].split())
+    assert f"bf16 - float32 = **{d.mean():+.2f} points** over {len(d)} folds" in section
+    assert f"plain 95 % interval **{lo:+.2f} to {hi:+.2f}**" in section
