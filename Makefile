@@ -57,13 +57,13 @@ tables: $(STAMP)
 
 # Write the store's finished grid points of PROFILE into docs/results/<profile>-simulated/ (commit
 # them: `make tables` restores them first on any checkout, so the tables build up over sessions).
+publish: $(STAMP)
+	$(PY) -m mrbench.published export --profile $(PROFILE) --source $(if $(filter mreo,$(DATA)),mreo,simulated)
+
 # bf16 against float32 at the quick budget, paired fold by fold (hours; resumable; STUDY_ARGS e.g.
 # --precision float32 --stop-after 18:00). `python -m benchmarks.precision_study compare` prints the verdict.
 precision-study: $(STAMP) jemalloc
 	$(PRELOAD) $(PY) -m benchmarks.precision_study run $(STUDY_ARGS)
-
-publish: $(STAMP)
-	$(PY) -m mrbench.published export --profile $(PROFILE) --source $(if $(filter mreo,$(DATA)),mreo,simulated)
 
 # The convergence study (hours; resumable): trains, then writes the table and figure (README).
 convergence: $(STAMP)

@@ -114,25 +114,14 @@ def main(argv=None) -> int:
                                   "--baseline", "float32"])
     from mrbench.cpu import bf16_path
 
-    if not args.no_published:
-        restore_published()
+    if not args.no_published:  # as `make tables` does: nothing already measured is trained again
+        from mrbench import published
+
+        rc = published.main(["restore", "--profile", "quick", "--experiment", STUDY_EXPERIMENT])
+        if rc:
+            return rc
     run(args.precision, args.jobs, args.stop_after, bf16_path())
     return 0
-
-
-def restore_published() -> None:
-    """Bring the study's published points into the store first, as `make tables` does with the
-    tables': on a fresh checkout nothing already measured is trained again."""
-    from mrbench import published
-    from mrbench.config import register
-    from mrbench.mlflow_store import MlflowStore
-
-    register()
-    store = MlflowStore(experiment_name=STUDY_EXPERIMENT)
-    store.check()
-    s = published.restore(store, published.folder_for("quick", "simulated", experiment=STUDY_EXPERIMENT))
-    for line in s.stale:
-        print(f"  stale (rerun): {line}")
 
 
 if __name__ == "__main__":

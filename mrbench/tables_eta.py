@@ -66,8 +66,8 @@ def launcher_workers(overrides: Iterable[str]) -> int:
 
 
 def n_folds(cfg) -> int | None:
-    """Folds the runner will evaluate: the protocol's, cut to `runner.max_folds_of`; None for leave-one-object-out on files whose objects are not known
-    before loading them."""
+    """Folds the runner will evaluate: the protocol's, cut to `runner.max_folds_of`; None for
+    leave-one-object-out on files whose objects are not known before loading them."""
     from mrbench.runner import max_folds_of
 
     cap = max_folds_of(cfg)
