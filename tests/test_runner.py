@@ -179,12 +179,24 @@ def test_batched_folds_path_trains_every_fold_and_never_sees_test_rows(store, ma
         assert np.array_equal(np.sort(rows), fold.train)
 
 
-def test_stacked_folds_progress_names_them_together(store, make_cfg):
+def test_stacked_folds_progress_names_them_together(store, make_cfg, monkeypatch):
     """Stacked folds print one epoch line for all of them (not `fold 1/2` for both) and each
-    fold's time is its share of the stacked fit, not the few milliseconds of its predictions."""
+    fold's time is its share of the stacked fit, not the few milliseconds of its predictions.
+    The stacked fit is slowed by a fixed 0.6 s: two epochs of this tiny GAN take a few hundredths
+    of a second on a fast CPU, which the log's 0.1 s rounding cannot tell from predictions alone."""
     import io
     import re
+    import time
 
+    from mrbench import fold_batching
+
+    fit = fold_batching.fit_fold_pipelines
+
+    def slow_fit(*args, **kwargs):
+        time.sleep(0.6)
+        return fit(*args, **kwargs)
+
+    monkeypatch.setattr(fold_batching, "fit_fold_pipelines", slow_fit)
     out = io.StringIO()
     cfg = make_cfg("model=gan", "batch_folds=true", "labeled_pct=50", "profile.model_params.gan.epochs=2")
     res = runner.run(cfg, model_name="gan", progress_stream=out)
@@ -195,7 +207,7 @@ def test_stacked_folds_progress_names_them_together(store, make_cfg):
     assert not re.search(r"fold \d/2 epoch", log), log
     times = [float(t) for t in re.findall(r"fold \d/2 accuracy [\d.]+ % \(([\d.]+) s, ETA 00:00\)", log)]
     assert len(times) == 2 and abs(times[0] - times[1]) < 0.5, log
-    assert all(t > 0.05 for t in times), log
+    assert all(t >= 0.3 for t in times), log  # half of the 0.6 s each, at least
 
 
 def test_stacked_progress_eta_counts_the_folds_once(monkeypatch):
