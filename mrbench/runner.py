@@ -253,7 +253,7 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     try:
         runs = store.finished_fold_times({"model": model_name, "profile": cfg.profile.name})  # every protocol
         guess = time_estimate.estimate(runs, width, labels, n_folds, workers, protocol=cfg.protocol.name,
-                                       cpu=cpu_summary())
+                                       cpu=cpu_summary(), precision=time_estimate.precision_of_config(cfg))
     except Exception:  # an estimate is a nicety; never a reason to stop
         guess = None
     return f"{what}; {time_estimate.describe(guess, workers)}"

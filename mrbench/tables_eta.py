@@ -95,7 +95,7 @@ def point_estimate(point, runs: list, cpu: str) -> time_estimate.Estimate | None
     width = time_estimate.feature_width(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds))
     labels = time_estimate.labels_of_config(cfg)
     return time_estimate.estimate(runs, width, labels, folds, fold_workers(cfg), protocol=cfg.protocol.name,
-                                  cpu=cpu)
+                                  cpu=cpu, precision=time_estimate.precision_of_config(cfg))
 
 
 def makespan(minutes: list[float], workers: int) -> float:

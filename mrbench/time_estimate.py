@@ -15,7 +15,10 @@ a rough first figure: the epoch ETA replaces it after one epoch.
 
 Times are of the CPU that measured them (published points come from many machines, and one
 2-core CPU can be twice as fast as another): runs measured on this CPU are used when they give an
-estimate, and an estimate from other CPUs names them.
+estimate, and an estimate from other CPUs names them. The same holds for the model's arithmetic
+precision (a bfloat16 GAN point takes about two thirds of a float32 one's time where the CPU has
+bf16 matmuls): runs of this point's precision come first, and an estimate drawn from the other's
+says so.
 """
 from __future__ import annotations
 
@@ -52,6 +55,12 @@ def labels_of_config(cfg) -> str:
     return labels_of(tracking.flatten({"labeled_pct": cfg.labeled_pct, "unlabeled_per_class": cfg.unlabeled_per_class}))
 
 
+def precision_of_config(cfg) -> str:
+    """A grid point's model precision as its run records it (`model.precision`); "" for a model
+    without one (the SVM)."""
+    return str(cfg.model.get("precision", "") or "")
+
+
 @dataclass(frozen=True)
 class FinishedRun:
     """What the estimate needs of one finished run."""
@@ -60,6 +69,7 @@ class FinishedRun:
     labels: str  # labeled fraction and unlabeled pool, e.g. "4|None"
     protocol: str = ""  # e.g. "kfold6", "loo"
     cpu: str = ""  # the CPU that measured it (`mrbench.cpu.cpu_summary`, the run's `machine.cpu` tag)
+    precision: str = ""  # the model's `precision` param ("float32", "bfloat16"); "" for models without one
 
     @property
     def place(self) -> tuple[str, int]:
@@ -73,6 +83,7 @@ class Estimate:
     n_runs: int
     how: str = ""  # "" for runs of the same width, else how their times were carried over
     other_cpus: tuple[str, ...] = ()  # other CPUs whose runs it draws on (this CPU's alone gave none)
+    other_precisions: tuple[str, ...] = ()  # precisions it draws on (this point's alone gave none)
 
 
 def from_run(metrics: dict[str, float], params: dict[str, str], cpu: str = "") -> FinishedRun | None:
@@ -80,7 +91,7 @@ def from_run(metrics: dict[str, float], params: dict[str, str], cpu: str = "") -
     try:
         width = feature_width(params["modality"], float(params["ft_seconds"]), float(params["mic_seconds"]))
         return FinishedRun(metrics["fit_time_mean"] + metrics.get("predict_time_mean", 0.0), width, labels_of(params),
-                           params.get("protocol.name", ""), cpu)
+                           params.get("protocol.name", ""), cpu, params.get("model.precision", ""))
     except (KeyError, ValueError):
         return None
 
@@ -139,11 +150,27 @@ def _carried_over(runs: list[FinishedRun], place: tuple[str, int], labels: str,
 
 
 def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int = 1,
-             protocol: str = "", cpu: str = "") -> Estimate | None:
+             protocol: str = "", cpu: str = "", precision: str = "") -> Estimate | None:
     """Minutes for `n_folds` folds of `protocol` in rounds of `workers` fold workers, from the runs
-    with the same labels carried over to `width` (see the module docstring): those measured on
-    `cpu` if they give one, else all (the estimate then names their CPUs). None when no run has
-    those labels under any protocol."""
+    with the same labels carried over to `width` (see the module docstring): those of `precision`
+    if they give one, else all (the estimate then names the precisions); within them, those
+    measured on `cpu` if they give one, else all (the estimate then names their CPUs). None when
+    no run has those labels under any protocol."""
+    if precision:
+        found = _estimate_on(cpu, [r for r in runs if r.precision == precision], width, labels, n_folds, workers,
+                             protocol)
+        if found is not None:
+            return found
+    found = _estimate_on(cpu, runs, width, labels, n_folds, workers, protocol)
+    if found is None or not precision:
+        return found
+    return replace(found, other_precisions=tuple(sorted({r.precision or "unrecorded" for r in runs
+                                                         if r.precision != precision})))
+
+
+def _estimate_on(cpu: str, runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int,
+                 protocol: str) -> Estimate | None:
+    """`_estimate` from `cpu`'s runs where they give one, else from all, naming the other CPUs."""
     if cpu:
         found = _estimate([r for r in runs if r.cpu == cpu], width, labels, n_folds, workers, protocol)
         if found is not None:
@@ -187,6 +214,8 @@ def describe(e: Estimate | None, workers: int) -> str:
     source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
     if workers > 1:
         source += f"; {workers} fold workers"
+    if e.other_precisions:
+        source += f"; measured in {', '.join(e.other_precisions)}, not this point's precision"
     if e.other_cpus:
         source += f"; measured on other CPUs ({', '.join(e.other_cpus)}): this one may take another time"
     amount = f"{e.minutes:.1f} min" if e.minutes >= 1 else f"{e.minutes * 60:.0f} s"

@@ -131,3 +131,26 @@ def test_this_cpus_runs_come_first_and_an_estimate_from_other_cpus_names_them():
     assert old.other_cpus == ("an unrecorded CPU",)
     # No CPU given (a caller that does not know it): all runs, nothing said.
     assert estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6") == Estimate(15.0, 2, "")
+
+
+def test_this_precisions_runs_come_first_and_an_estimate_from_the_other_says_so():
+    """A float32 point is not estimated from bf16 runs (about two thirds of its time) while float32
+    runs give an estimate; within a precision, this CPU's runs still come first."""
+    cpu, other = "AMD EPYC [avx512_bf16]", "Intel(R) Xeon(R) [amx]"
+    runs = [FinishedRun(600.0, 1200, "4|None", "kfold6", cpu, "float32"),
+            FinishedRun(400.0, 1200, "4|None", "kfold6", cpu, "bfloat16"),
+            FinishedRun(300.0, 1200, "4|None", "kfold6", other, "bfloat16")]
+    f32 = estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=cpu, precision="float32")
+    assert f32 == Estimate(10.0, 1, "")
+    bf16 = estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=cpu, precision="bfloat16")
+    assert bf16.minutes == pytest.approx(400 / 60) and not bf16.other_cpus and not bf16.other_precisions
+    bf16_there = estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=other, precision="bfloat16")
+    assert bf16_there == Estimate(5.0, 1, "")
+    # Only bf16 runs for these labels: all runs are used, and the words name the precision used.
+    only_bf16 = [r for r in runs if r.precision == "bfloat16"]
+    guess = estimate(only_bf16, 1200, "4|None", n_folds=1, protocol="kfold6", cpu=cpu, precision="float32")
+    assert guess.minutes == pytest.approx(400 / 60) and guess.other_precisions == ("bfloat16",)
+    assert "measured in bfloat16, not this point's precision" in describe(guess, 1)
+    # A model without a precision (the SVM) matches every run.
+    svm = estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6")
+    assert svm.minutes == pytest.approx(1300 / 3 / 60) and svm.n_runs == 3 and not svm.other_precisions
