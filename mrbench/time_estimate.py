@@ -156,30 +156,27 @@ def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wor
     if they give one, else all (the estimate then names the precisions); within them, those
     measured on `cpu` if they give one, else all (the estimate then names their CPUs). None when
     no run has those labels under any protocol."""
-    if precision:
-        found = _estimate_on(cpu, [r for r in runs if r.precision == precision], width, labels, n_folds, workers,
-                             protocol)
-        if found is not None:
-            return found
-    found = _estimate_on(cpu, runs, width, labels, n_folds, workers, protocol)
-    if found is None or not precision:
-        return found
-    return replace(found, other_precisions=tuple(sorted({r.precision or "unrecorded" for r in runs
-                                                         if r.precision != precision})))
+    def on_this_cpu(some: list[FinishedRun]) -> Estimate | None:
+        return _preferring(some, "cpu", cpu, "other_cpus", "an unrecorded CPU",
+                           lambda these: _estimate(these, width, labels, n_folds, workers, protocol))
+
+    return _preferring(runs, "precision", precision, "other_precisions", "unrecorded", on_this_cpu)
 
 
-def _estimate_on(cpu: str, runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int,
-                 protocol: str) -> Estimate | None:
-    """`_estimate` from `cpu`'s runs where they give one, else from all, naming the other CPUs."""
-    if cpu:
-        found = _estimate([r for r in runs if r.cpu == cpu], width, labels, n_folds, workers, protocol)
+def _preferring(runs: list[FinishedRun], field: str, value: str, names: str, blank: str,
+                compute) -> Estimate | None:
+    """`compute` over the runs whose `field` is `value` where that gives an estimate, else over
+    all of them, with the other values of `field` (a blank one as `blank`) in the estimate's
+    `names`; all runs, nothing named, when `value` is ""."""
+    if value:
+        found = compute([r for r in runs if getattr(r, field) == value])
         if found is not None:
             return found
-    found = _estimate(runs, width, labels, n_folds, workers, protocol)
-    if found is None or not cpu:
+    found = compute(runs)
+    if found is None or not value:
         return found
-    others = tuple(sorted({r.cpu or "an unrecorded CPU" for r in runs if r.cpu != cpu}))
-    return replace(found, other_cpus=others)
+    others = {getattr(r, field) or blank for r in runs if getattr(r, field) != value}
+    return replace(found, **{names: tuple(sorted(others))})
 
 
 def _estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, workers: int,
