@@ -129,7 +129,8 @@ def report(param: str, values: list, pairs: list[Pair], margin: float, verdict_o
 
     a, b = values
     lines = [f"{q.cell}: {a} {100 * q.a.mean():.2f} %, {b} {100 * q.b.mean():.2f} %, "
-             f"{b} - {a} = {100 * (q.b - q.a).mean():+.2f} points over {len(q.a)} folds" for q in pairs]
+             f"{b} - {a} = {100 * (q.b - q.a).mean():+.2f} points over {len(q.a)} folds "
+             f"(per fold {', '.join(f'{v:+.1f}' for v in 100 * (q.b - q.a))})" for q in pairs]
     x, y = np.concatenate([q.a for q in pairs]), np.concatenate([q.b for q in pairs])
     d = 100 * (y - x)
     if len(d) < 2:
@@ -140,7 +141,8 @@ def report(param: str, values: list, pairs: list[Pair], margin: float, verdict_o
     lines.append(f"{len(pairs)} grid point pairs, {len(x)} folds: {param}={a}: {100 * x.mean():.2f} %, "
                  f"{b}: {100 * y.mean():.2f} %, {b} - {a} = {d.mean():+.2f} points "
                  f"(paired t-test p = {ttest_rel(y, x).pvalue:.3f}); 95 % interval {lo:+.2f} to {hi:+.2f} "
-                 f"(Nadeau-Bengio corrected, n_test/n_train {ratio:.3f}: {clo:+.2f} to {chi:+.2f})")
+                 f"(Nadeau-Bengio corrected, n_test/n_train {ratio:.3f}: {clo:+.2f} to {chi:+.2f}); "
+                 f"fold differences {d.min():+.1f} to {d.max():+.1f}, sd {d.std(ddof=1):.2f}")
     vlo, vhi = (lo, hi) if verdict_on == "plain" else (clo, chi)
     inside = -margin <= vlo and vhi <= margin
     lines.append(f"{'within' if inside else 'NOT within'} +-{margin:g} points ({verdict_on} interval)")

@@ -97,3 +97,14 @@ def test_the_fold_ratio_follows_the_protocol():
     assert compare_runs.fold_ratio({"protocol.name": "loo"}, {"data.n_objects": "36"}) == pytest.approx(1 / 35)
     with pytest.raises(SystemExit, match="unknown protocol"):
         compare_runs.fold_ratio({"protocol.name": "bootstrap"}, {})
+
+
+def test_the_report_prints_each_folds_difference_and_their_spread():
+    """The per-fold differences and their sd that the README quotes come from the report itself."""
+    pairs = [compare_runs.Pair("cell a", np.array([0.80, 0.70]), np.array([0.81, 0.69]), 0.2),
+             compare_runs.Pair("cell b", np.array([0.50, 0.60]), np.array([0.53, 0.60]), 0.2)]
+    lines = compare_runs.report("p", ["x", "y"], pairs, 1.0)
+    assert lines[0].endswith("y - x = +0.00 points over 2 folds (per fold +1.0, -1.0)")
+    assert lines[1].endswith("(per fold +3.0, +0.0)")
+    sd = np.std([1.0, -1.0, 3.0, 0.0], ddof=1)
+    assert lines[2].endswith(f"; fold differences -1.0 to +3.0, sd {sd:.2f}")
