@@ -110,12 +110,29 @@ def _param_names(target: str) -> set[str] | None:
         return None
 
 
+AUTO_PRECISION = "auto"
+
+
+def auto_precision(device: str) -> str:
+    """What `precision: auto` trains in: bfloat16 on a CPU with bf16 matmul instructions (the
+    precision study found it changes no result beyond noise there, at 1.45-1.9x the speed),
+    float32 elsewhere (emulated bf16 is ~10x slower; GPUs were not studied). Resolved here, before
+    the store key, so the key and the run's params name the precision actually used."""
+    from mrbench.nets import resolve_device
+
+    try:
+        on_cpu = resolve_device(device).type == "cpu"
+    except ValueError:  # an unusable device is reported by the run itself
+        on_cpu = False
+    return "bfloat16" if on_cpu and bf16_path() != "none" else "float32"
+
+
 def prepare(cfg: DictConfig, model_name: str) -> DictConfig:
     """The grid point's config with its profile's budget applied by name: the profile's
     `model_params.<model>` entries set those top-level parameters of `model` and nothing
     else (a nested estimator's `batch_size` is never touched). Also gives the model the
     run's `seed` as `random_state` and `device`, where it has them and its config leaves
-    them unset."""
+    them unset, and turns `precision: auto` into this machine's precision (`auto_precision`)."""
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     if not isinstance(out.get("model"), DictConfig) or "_target_" not in out.model:
         return out
@@ -127,6 +144,8 @@ def prepare(cfg: DictConfig, model_name: str) -> DictConfig:
                 f"profile {out.profile.name} sets model_params.{model_name}.{k}, but {out.model._target_} has no "
                 f"parameter {k!r} (it has: {', '.join(sorted(names))}); fix conf/profile/{out.profile.name}.yaml")
         out.model[k] = v
+    if out.model.get("precision") == AUTO_PRECISION:
+        out.model.precision = auto_precision(str(OmegaConf.select(out, "device", default="cpu")))
     if names is not None:
         if "random_state" in names and "random_state" not in out.model:
             out.model.random_state = "${seed}"

@@ -39,7 +39,7 @@ T5_FT, T5_MIC = ("4", "3", "2", "1", "0.5", "0.2", "0.1"), ("1", "0.7", "0.5", "
 
 def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, labeled_pct=100.0,
                    unlabeled_per_class=None, ft_seconds=4.0, mic_seconds=0.2, seed=0, profile="smoke",
-                   source="simulated", fingerprint="fp-sim-0", correct=(), status="FINISHED"):
+                   source="simulated", fingerprint="fp-sim-0", correct=(), status="FINISHED", precision="float32"):
     """One parent run as the runner logs it; `correct[k]` = right answers in fold k's test set."""
     if table == 5:
         axis, value = (("contact_mic_seconds", f"{mic_seconds:g}") if modality == "contact_mic"
@@ -50,7 +50,7 @@ def log_grid_point(exp_id, *, model, modality, protocol, table, tables=None, lab
         axis, value = "labeled_pct", f"{labeled_pct:g}"
     cfg = {"data": {"source": source, "root": None, "objects_per_material": 2, "touches_per_object": 100,
                     "seed": 0},
-           "modality": {"name": modality}, "model": {"_target_": f"example.{model}", **({"epochs": 1} if model in ("gan", "mlp") else {})},
+           "modality": {"name": modality}, "model": {"_target_": f"example.{model}", **({"epochs": 1, "precision": precision} if model in ("gan", "mlp") else {})},
            "protocol": {"name": protocol, "max_folds": None},
            "profile": {"name": profile, "max_folds": {"kfold6": None, "loo": None}, "model_params": {}},
            "seed": seed, "labeled_pct": float(labeled_pct), "unlabeled_per_class": unlabeled_per_class,
@@ -107,6 +107,7 @@ MISSING = [(1, "gan", "temperature", "2"), (4, "mlp", "force_temperature_contact
            (5, "gan", "contact_mic", "0.05")]
 SUPERSEDED = (3, "gan", "force_temperature", "1")
 IDENTICAL = ("force_temperature", 100.0)    # MLP logged with exactly the GAN's folds here
+BF16 = (1, "gan", "force_temperature", "8")  # the one GAN cell trained in bfloat16
 SHARED = {"force", "temperature", "force_temperature"}  # table 1's 100 % runs also fill table 5's 4 s
 
 
@@ -146,6 +147,8 @@ def _fill(exp_id):
         if (t, model, modality, value) == SUPERSEDED:
             facts["runs"]["superseded_old"] = log_grid_point(exp_id, correct=_correct(20, protocol, rng), **kw)
             time.sleep(0.01)  # the rerun starts later
+        if (t, model, modality, value) == BF16:
+            kw["precision"] = "bfloat16"
         run = log_grid_point(exp_id, correct=correct, **kw)
         facts["runs"][(t, model, modality, value)] = run
         if t == 1:
@@ -263,6 +266,18 @@ def test_results_csv_schema(report):
     assert (res["n"] == 0).sum() == len(MISSING)
     m = res[res["n"] > 0]
     assert (m["ci95_low"] <= m["mean"]).all() and (m["mean"] <= m["ci95_high"]).all()
+
+
+def test_each_cells_precision_is_in_results_and_the_mix_in_the_notes(report):
+    paths, facts, res = report
+    gan = res[(res["model"] == "gan") & (res["n"] > 0)]
+    bf16 = gan[gan["run_id"] == facts["runs"][BF16]]
+    assert len(bf16) == 1 and bf16["precision"].iloc[0] == "bfloat16"
+    assert set(gan.drop(bf16.index)["precision"]) == {"float32"}
+    assert set(res[res["model"] == "svm"]["precision"].fillna("")) == {""}
+    md = paths.markdown.read_text()
+    n_gan = gan["run_id"].nunique()
+    assert f"gan bfloat16 (1), float32 ({n_gan - 1})" in md and "a table can mix them" in md
 
 
 def test_runs_shared_between_tables_fill_both(report):

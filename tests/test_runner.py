@@ -334,6 +334,26 @@ def test_one_models_budget_is_in_its_own_key_only(make_cfg):
     assert key("gan", "profile.model_params.gan.epochs=3") != key("gan")
 
 
+def test_auto_precision_resolves_to_the_cpus_before_the_key(make_cfg, monkeypatch):
+    """`precision: auto` (a profile's choice) becomes bfloat16 where the CPU has bf16 matmuls and
+    float32 where it would be emulated or on a GPU; the key and the estimator see the resolved
+    value, so an auto point and an explicit one of the same precision are the same point."""
+    def prepared(path, *extra):
+        monkeypatch.setattr(runner, "bf16_path", lambda: path)
+        return runner.prepare(make_cfg("model=gan", "device=cpu", *extra), "gan")
+
+    auto = "++profile.model_params.gan.precision=auto"
+    for path, want in (("amx", "bfloat16"), ("avx512_bf16", "bfloat16"), ("none", "float32")):
+        cfg = prepared(path, auto)
+        assert cfg.model.precision == want and runner.build_estimator(cfg.model).precision == want
+        explicit = prepared(path, f"model.precision={want}")
+        assert runner.run_key(cfg, "gan", "fp") == runner.run_key(explicit, "gan", "fp")
+    assert prepared("amx", "model.precision=auto").model.precision == "bfloat16"
+    assert runner.auto_precision("cpu") == "bfloat16"
+    monkeypatch.setattr("mrbench.nets.resolve_device", lambda d: __import__("torch").device("cuda"))
+    assert runner.auto_precision("cuda") == "float32"
+
+
 def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg, monkeypatch):
     import io
 

@@ -1,6 +1,6 @@
 # The method under test, with the paper's values (PROTOCOL.md); every one can be overridden,
 # e.g. `model.precision=bfloat16` or `model.epochs=10`. The run sets `random_state` (from `seed`)
-# and `device` itself.
+# and `device` itself. `precision: auto` is bfloat16 where the CPU has bf16 matmuls, else float32.
 _target_: mrbench.gan.GANClassifier
 noise_dim: 100
 gen_hidden: [500, 500]

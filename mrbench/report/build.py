@@ -18,7 +18,7 @@ from mrbench import provenance, tracking
 from mrbench.report import collect, figures, html
 from mrbench.report.cells import build_cells
 from mrbench.report.compare import annotate, compare, with_paper_difference
-from mrbench.report.notes import pool_labeled_count, table_notes
+from mrbench.report.notes import pool_labeled_count, precision_note, table_notes
 from mrbench.report.paper import layouts, load_paper, model_label, modality_short
 from mrbench.report.latex import document_latex
 from mrbench.report.tables import Meta, document_markdown, results_frame
@@ -188,6 +188,9 @@ def compile_report(experiment: str = "mrbench", out: str | Path = "reports", pro
                      f"({', '.join(sorted({r.split('/')[0] for r in restored['restored_from']}))}, measured "
                      f"{days[0] if days else '?'}{' to ' + days[-1] if len(days) > 1 else ''}), the rest measured "
                      f"in this store; CPUs: {', '.join(cpus) or 'not recorded'}")
+    trained_in = precision_note(used)
+    if trained_in:
+        notes.append(trained_in)
     meta = Meta(source=src, profile=prof, commits=sorted(set(used["git_commit"]) - {""}), uri=store.uri,
                 experiment=experiment, generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                 notes=notes)

@@ -24,7 +24,8 @@ RESULT_COLUMNS = [
     "table", "model", "protocol", "modality", "axis", "value", "n", "mean", "std", "ci95_low", "ci95_high",
     "paper", "difference", "data_source", "profile", "run_id",
 ]
-EXTRA_COLUMNS = ["paper_row", "runs_found", "seed", "epochs", "labeled_per_material", "data_fingerprint", "git_commit"]
+EXTRA_COLUMNS = ["paper_row", "runs_found", "seed", "epochs", "precision", "labeled_per_material", "data_fingerprint",
+                 "git_commit"]
 CI_METHOD = ("95 % intervals: Nadeau-Bengio corrected t on the arcsine-square-root scale of the folds' accuracies, mapped back "
              "(bounded to 0-100 %, wide when there are few folds)")
 
@@ -117,11 +118,12 @@ def build_cells(runs: pd.DataFrame, layouts: dict[int, Layout], paper: pd.DataFr
         stats_rows.append({"n": len(acc) if len(acc) else r["n_folds"], "mean": x.mean(),
                            "std": x.std() if len(x) > 1 else np.nan, "ci95_low": lo, "ci95_high": hi,
                            "data_source": r["source"], "profile": r["profile"], "seed": r["seed"],
-                           "epochs": r.get("epochs", np.nan), "labeled_per_material": labeled_per_material(r),
+                           "epochs": r.get("epochs", np.nan), "precision": r.get("precision", ""),
+                           "labeled_per_material": labeled_per_material(r),
                            "data_fingerprint": r["fingerprint"], "git_commit": r["git_commit"]})
     st = pd.DataFrame(stats_rows, index=df.index)
     df = pd.concat([df, st.reindex(columns=["n", "mean", "std", "ci95_low", "ci95_high", "data_source", "profile",
-                                            "seed", "epochs", "labeled_per_material", "data_fingerprint",
+                                            "seed", "epochs", "precision", "labeled_per_material", "data_fingerprint",
                                             "git_commit"])], axis=1)
     df["n"] = df["n"].fillna(0).astype(int)
     df["difference"] = df["mean"] - df["paper"]

@@ -81,6 +81,7 @@ def _row(run) -> dict:
         "unlabeled_per_class": _float(params.get("unlabeled_per_class")),  # 'None' -> NaN
         "ft_seconds": _float(params.get("ft_seconds")), "mic_seconds": _float(params.get("mic_seconds")),
         "seed": _float(params.get("seed")), "epochs": _float(params.get("model.epochs")),
+        "precision": params.get("model.precision", ""),  # "" for models without one
         "objects_per_material": _float(params.get("data.objects_per_material")),
         "touches_per_object": _float(params.get("data.touches_per_object")),
         "cap_unlabeled_pool": params.get("profile.cap_unlabeled_pool", "False") == "True",

@@ -111,3 +111,20 @@ def pool_labeled_count(cells: pd.DataFrame, runs: pd.DataFrame) -> int | None:
 
 
 __all__ = ["table_notes", "pool_labeled_count", "labeled_count"]
+
+
+def precision_note(used: pd.DataFrame) -> str | None:
+    """Which precision each model's shown runs trained in, e.g. 'gan float32 (40), bfloat16 (9)':
+    `quick` trains the GAN in bf16 where the CPU has bf16 matmuls, so one store can hold both."""
+    if "precision" not in used:
+        return None
+    has = used[used["precision"].fillna("") != ""]
+    if has.empty:
+        return None
+    parts = []
+    for model, g in has.groupby("model", sort=True):
+        counts = g["precision"].value_counts()
+        parts.append(f"{model} " + ", ".join(f"{p} ({n})" for p, n in sorted(counts.items())))
+    mixed = " (a table can mix them: the README's \"bf16's accuracy\" measures how far they agree)" \
+        if (has.groupby("model")["precision"].nunique() > 1).any() else ""
+    return f"Trained in (runs shown): {'; '.join(parts)}{mixed}; results.csv has each cell's `precision`."
