@@ -20,6 +20,12 @@ into the store before it starts (a fresh checkout: `restore` with the same argum
 
     python -m benchmarks.precision_study run [--precision float32|bfloat16|both] [--stop-after HH:MM]
     python -m benchmarks.precision_study compare
+    python -m benchmarks.precision_study check     # does conf/profile/quick.yaml follow the verdict?
+
+The verdict decides `quick`'s GAN precision: until every cell x seed is paired over all 6 folds it
+stays float32; then `auto` (bf16 where the CPU has bf16 matmuls) if the interval is inside +-1
+point, float32 if not. `check` (and a test on the published points) fails when the profile says
+otherwise.
 """
 from __future__ import annotations
 
@@ -54,6 +60,51 @@ def command(point: Point, jobs: int) -> list[str]:
             f"labeled_pct={pct}", f"seed={seed}", "profile=quick", "profile.max_folds.kfold6=6",
             f"model.precision={precision}", f"experiment_name={STUDY_EXPERIMENT}", "threads=1",
             f"fold_jobs={jobs}", "batch_folds=false"]
+
+
+def verdict(pairs, margin: float = 1.0) -> str:
+    """'incomplete' (some cell x seed lacks a pair over all 6 folds), 'holds' (the plain 95 %
+    interval of the pooled paired difference is inside +-margin) or 'fails'."""
+    import numpy as np
+
+    from benchmarks.compare_runs import interval
+
+    if len(pairs) < len(CELLS) * len(SEEDS) or any(len(q.a) < 6 for q in pairs):
+        return "incomplete"
+    lo, hi = interval(100 * np.concatenate([q.b - q.a for q in pairs]), ratio=0.0)
+    return "holds" if -margin <= lo and hi <= margin else "fails"
+
+
+def precision_for(outcome: str) -> str:
+    """The GAN precision `quick` must name after this study outcome."""
+    return "auto" if outcome == "holds" else "float32"
+
+
+def profile_precision(profile: str = "quick") -> str:
+    """The GAN precision the profile sets (`model_params.gan.precision`; float32, the model's
+    default, when it sets none)."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.load(ROOT / "conf" / "profile" / f"{profile}.yaml")
+    return str(OmegaConf.select(cfg, "profile.model_params.gan.precision", default=None) or "float32")
+
+
+def check(client) -> int:
+    """0 when quick's GAN precision follows the study's verdict on the store's points, else 1."""
+    from benchmarks.compare_runs import collect
+
+    try:
+        _, pairs = collect(client, [STUDY_EXPERIMENT], "model.precision", "float32")
+    except SystemExit:  # fewer than two precisions in the store: nothing pairs yet
+        pairs = []
+    outcome, have = verdict(pairs), profile_precision()
+    want = precision_for(outcome)
+    print(f"precision study: {outcome} ({len(pairs)} of {len(CELLS) * len(SEEDS)} cell x seed pairs); quick's GAN "
+          f"precision is {have}, the verdict asks for {want}")
+    if have != want:
+        print(f"fix: set profile.model_params.gan.precision: {want} in conf/profile/quick.yaml")
+        return 1
+    return 0
 
 
 def clock(text: str) -> tuple[int, int]:
@@ -106,7 +157,13 @@ def main(argv=None) -> int:
                    help="do not restore docs/results/precision_check-quick-simulated/ into the store first")
     r.add_argument("--stop-after", type=clock, help="HH:MM UTC today: start no point after it (a session's end)")
     sub.add_parser("compare", help="pair the finished points and print the difference and its interval")
+    c = sub.add_parser("check", help="does quick's GAN precision follow the verdict on the store's points?")
+    c.add_argument("--store", default="sqlite:///mlruns/mlflow.db")
     args = ap.parse_args(argv)
+    if args.cmd == "check":
+        from mlflow import MlflowClient
+
+        return check(MlflowClient(args.store))
     if args.cmd == "compare":
         from benchmarks import compare_runs
 

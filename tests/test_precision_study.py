@@ -66,6 +66,9 @@ def test_the_published_study_restores_and_the_readme_quotes_its_pooled_differenc
     assert s.restored > 0 and not s.stale and not s.invalid, (s.stale, s.invalid)
     _, pairs = compare_runs.collect(MlflowClient(uri), [precision_study.STUDY_EXPERIMENT], "model.precision",
                                     "float32")
+    outcome = precision_study.verdict(pairs)
+    assert precision_study.profile_precision("quick") == precision_study.precision_for(outcome), outcome
+    assert precision_study.check(MlflowClient(uri)) == 0
     if not pairs:
         pytest.skip("no cell has both halves yet")
     d = 100 * np.concatenate([q.b - q.a for q in pairs])
@@ -74,3 +77,26 @@ def test_the_published_study_restores_and_the_readme_quotes_its_pooled_differenc
     section = " ".join(readme[readme.index("**bf16's accuracy"):].split())
     assert f"bf16 - float32 = **{d.mean():+.2f} points** over {len(d)} folds" in section
     assert f"plain 95 % interval **{lo:+.2f} to {hi:+.2f}**" in section
+
+
+def test_the_verdict_needs_every_cell_and_seed_over_all_six_folds_and_sets_quicks_precision():
+    import numpy as np
+
+    from benchmarks.compare_runs import Pair
+
+    rng = np.random.default_rng(0)
+
+    def pairs(n_pairs, folds=6, shift=0.0, sd=0.01):
+        out = []
+        for i in range(n_pairs):
+            a = rng.uniform(0.6, 0.9, folds)
+            out.append(Pair(f"cell {i}", a, a + shift + rng.normal(0, sd, folds), 0.2))
+        return out
+
+    assert precision_study.verdict(pairs(7)) == "incomplete"
+    assert precision_study.verdict(pairs(7) + pairs(1, folds=3)) == "incomplete"
+    assert precision_study.verdict(pairs(8)) == "holds"
+    assert precision_study.verdict(pairs(8, shift=0.02)) == "fails"  # +2 points
+    assert precision_study.verdict(pairs(8, sd=0.05)) == "fails"  # unbiased, but too noisy to bound within +-1
+    assert [precision_study.precision_for(o) for o in ("incomplete", "holds", "fails")] == \
+        ["float32", "auto", "float32"]
