@@ -117,9 +117,16 @@ def clock(text: str) -> tuple[int, int]:
     return hh, mm
 
 
-def _past(stop_after: tuple[int, int] | None) -> bool:
-    now = dt.datetime.now(dt.timezone.utc)
-    return stop_after is not None and (now.hour, now.minute) >= stop_after
+def deadline(stop_after: tuple[int, int], start: dt.datetime) -> dt.datetime:
+    """The first HH:MM UTC at or after `start`: a study begun at 23:30 with --stop-after 00:30
+    stops after midnight, and one begun at 21:47 with 23:40 must not start points at 00:13
+    (comparing clock readings did: 00:13 is "before" 23:40)."""
+    at = start.replace(hour=stop_after[0], minute=stop_after[1], second=0, microsecond=0)
+    return at if at >= start.replace(second=0, microsecond=0) else at + dt.timedelta(days=1)
+
+
+def _now() -> dt.datetime:
+    return dt.datetime.now(dt.timezone.utc)
 
 
 def run(precision: str, jobs: int, stop_after: tuple[int, int] | None, bf16_path: str,
@@ -131,9 +138,10 @@ def run(precision: str, jobs: int, stop_after: tuple[int, int] | None, bf16_path
               "only the float32 halves run here; run --precision bfloat16 on a CPU with avx512_bf16 or AMX")
         todo = [t for t in todo if t[3] == "float32"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    stop_at = deadline(stop_after, _now()) if stop_after is not None else None
     launched = 0
     for i, point in enumerate(todo, 1):
-        if _past(stop_after):
+        if stop_at is not None and _now() > stop_at:
             print(f"stop-after {stop_after[0]:02d}:{stop_after[1]:02d} UTC reached: {len(todo) - i + 1} point(s) "
                   "not started")
             break
@@ -155,7 +163,8 @@ def main(argv=None) -> int:
     r.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="fold processes per point")
     r.add_argument("--no-published", action="store_true",
                    help="do not restore docs/results/precision_check-quick-simulated/ into the store first")
-    r.add_argument("--stop-after", type=clock, help="HH:MM UTC today: start no point after it (a session's end)")
+    r.add_argument("--stop-after", type=clock,
+                   help="HH:MM UTC, its next occurrence: start no point after it (a session's end)")
     sub.add_parser("compare", help="pair the finished points and print the difference and its interval")
     c = sub.add_parser("check", help="does quick's GAN precision follow the verdict on the store's points?")
     c.add_argument("--store", default="sqlite:///mlruns/mlflow.db")

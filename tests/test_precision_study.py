@@ -34,9 +34,18 @@ def test_a_cpu_without_bf16_matmuls_runs_only_the_float32_halves(capsys):
     assert "no bf16 matmuls" in capsys.readouterr().out
 
 
-def test_no_point_starts_after_the_stop_time(capsys):
-    assert _launched("float32", "amx", stop_after=(0, 0)) == []
-    assert "8 point(s) not started" in capsys.readouterr().out
+def test_no_point_starts_after_the_stop_time_even_across_midnight(capsys, monkeypatch):
+    import datetime as dt
+
+    utc = dt.timezone.utc
+    clock = iter([dt.datetime(2026, 12, 21, 21, 47, tzinfo=utc), dt.datetime(2026, 12, 21, 22, 41, tzinfo=utc),
+                  dt.datetime(2026, 12, 22, 0, 13, tzinfo=utc)])
+    monkeypatch.setattr(precision_study, "_now", lambda: next(clock))
+    assert len(_launched("float32", "amx", stop_after=(23, 40))) == 1  # 22:41 starts one; 00:13 is past 23:40
+    assert "7 point(s) not started" in capsys.readouterr().out
+    start = dt.datetime(2026, 12, 21, 23, 30, 20, tzinfo=utc)
+    assert precision_study.deadline((0, 30), start) == dt.datetime(2026, 12, 22, 0, 30, tzinfo=utc)
+    assert precision_study.deadline((23, 30), start) == dt.datetime(2026, 12, 21, 23, 30, tzinfo=utc)
 
 
 def test_a_stop_time_that_is_not_a_time_of_day_is_refused():
