@@ -108,7 +108,7 @@ def check(client) -> int:
 
 
 def clock(text: str) -> tuple[int, int]:
-    """'HH:MM' (UTC, today) as (hour, minute); argparse's type for --stop-after."""
+    """'HH:MM' (UTC) as (hour, minute); argparse's type for --stop-after (`deadline` dates it)."""
     try:
         hh, mm = (int(x) for x in text.split(":"))
         dt.time(hh, mm)

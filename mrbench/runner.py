@@ -114,8 +114,8 @@ AUTO_PRECISION = "auto"
 
 
 def auto_precision(device: str) -> str:
-    """What `precision: auto` trains in: bfloat16 on a CPU with bf16 matmul instructions (the
-    precision study found it changes no result beyond noise there, at 1.45-1.9x the speed),
+    """What `precision: auto` trains in: bfloat16 on a CPU with bf16 matmul instructions (1.45-1.9x
+    float32's speed there; whether it changes results is what `benchmarks/precision_study.py` tests),
     float32 elsewhere (emulated bf16 is ~10x slower; GPUs were not studied). Resolved here, before
     the store key, so the key and the run's params name the precision actually used."""
     from mrbench.nets import resolve_device

@@ -110,9 +110,6 @@ def pool_labeled_count(cells: pd.DataFrame, runs: pd.DataFrame) -> int | None:
     return labeled_count(float(used["labeled_pct"].dropna().iloc[0]), size[0])
 
 
-__all__ = ["table_notes", "pool_labeled_count", "labeled_count"]
-
-
 def precision_note(used: pd.DataFrame) -> str | None:
     """Which precision each model's shown runs trained in, e.g. 'gan float32 (40), bfloat16 (9)':
     `quick` trains the GAN in bf16 where the CPU has bf16 matmuls, so one store can hold both."""
@@ -128,3 +125,6 @@ def precision_note(used: pd.DataFrame) -> str | None:
     mixed = " (a table can mix them: the README's \"bf16's accuracy\" measures how far they agree)" \
         if (has.groupby("model")["precision"].nunique() > 1).any() else ""
     return f"Trained in (runs shown): {'; '.join(parts)}{mixed}; results.csv has each cell's `precision`."
+
+
+__all__ = ["table_notes", "pool_labeled_count", "labeled_count", "precision_note"]
