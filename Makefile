@@ -52,8 +52,11 @@ PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
 # The paper's six tables: sweeps (finished grid points are skipped), then the report.
 #   make tables PROFILE=quick|paper|smoke  DATA=sim|mreo DATA_ROOT=/path/to/processed  TABLES=1,2
 # ORIGINAL=/path/to/mr-gan adds the authors' own models beside each table's (same folds).
+# PRECISION=published (default: where the profile's GAN is `auto`, the missing points train in the
+# published points' precision, so those are reused) | profile | auto | float32 | bfloat16.
+PRECISION ?= published
 tables: $(STAMP)
-	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) $(OVERRIDES)
+	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) --gan-precision $(PRECISION) $(OVERRIDES)
 
 # Write the store's finished grid points of PROFILE into docs/results/<profile>-simulated/ (commit
 # them: `make tables` restores them first on any checkout, so the tables build up over sessions).

@@ -81,12 +81,11 @@ def precision_for(outcome: str) -> str:
 
 
 def profile_precision(profile: str = "quick") -> str:
-    """The GAN precision the profile sets (`model_params.gan.precision`; float32, the model's
-    default, when it sets none)."""
-    from omegaconf import OmegaConf
+    """The GAN precision the profile sets (`model_params.gan.precision`; the model's default,
+    float32, when it sets none)."""
+    from mrbench.make_tables import profile_gan_precision
 
-    cfg = OmegaConf.load(ROOT / "conf" / "profile" / f"{profile}.yaml")
-    return str(OmegaConf.select(cfg, "profile.model_params.gan.precision", default=None) or "float32")
+    return profile_gan_precision(profile)
 
 
 def check(client) -> int:

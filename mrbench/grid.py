@@ -100,7 +100,7 @@ def points(overrides: list[str]) -> list[GridPoint]:
         for job in _jobs_of(base, overrides):
             chosen = dict(o.lstrip("+").partition("=")[::2] for o in job)
             model_name = chosen.get("model", default_model)
-            cfg = prepare(_compose_job(job, composed), model_name)
+            cfg = prepare(_compose_job(job, composed), model_name, job)
             out.append(GridPoint(job, cfg, model_name, run_key(cfg, model_name, fingerprint=None)))
     return out
 

@@ -82,6 +82,51 @@ def with_original(table: int, profile: str, extra: list[str]) -> list[str]:
     return [f"model={','.join(models + [f'original_{m}' for m in models if f'original_{m}' in have])}"]
 
 
+PRECISIONS = ("published", "profile", "auto", "float32", "bfloat16")
+
+
+def profile_gan_precision(profile: str) -> str:
+    """The GAN precision `conf/profile/<profile>.yaml` asks for (the model's own default if none)."""
+    from omegaconf import OmegaConf
+
+    from mrbench import grid
+
+    own = OmegaConf.select(OmegaConf.load(grid.CONF_DIR / "profile" / f"{profile}.yaml"),
+                           "profile.model_params.gan.precision")
+    return str(own if own is not None else OmegaConf.load(grid.CONF_DIR / "model" / "gan.yaml").precision)
+
+
+def _device_of(extra: list[str]) -> str:
+    devices = [o.partition("=")[2] for o in extra if o.lstrip("+").partition("=")[0] == "device"]
+    return devices[-1] if devices else "auto"
+
+
+def gan_precision(choice: str, profile: str, published_counts: dict[str, int], extra: list[str],
+                  say=lambda text: None) -> list[str]:
+    """The override that sets the GAN's precision for every sweep (`make tables PRECISION=...`).
+
+    `published` (the default): where the profile says `auto` (bfloat16 on a CPU with bf16 matmuls)
+    and the published points of its GAN all trained in one precision, the missing points train in
+    that one, so the published points are reused, not retrained, and each table is one precision;
+    anything else leaves the profile's choice. `profile` always leaves it; `auto`, `float32`,
+    `bfloat16` set it (an explicit precision other than the published one reruns those points)."""
+    from mrbench.runner import AUTO_PRECISION, auto_precision
+
+    if choice == "profile":
+        return []
+    if choice != "published":
+        return [f"++profile.model_params.gan.precision={choice}"]
+    if profile_gan_precision(profile) != AUTO_PRECISION or len(published_counts) != 1:
+        return []
+    (precision, n), here = next(iter(published_counts.items())), auto_precision(_device_of(extra))
+    if precision == here:
+        return []
+    say(f"the {n} published GAN point(s) of {profile} trained in {precision}; {profile}'s precision is auto "
+        f"({here} here), so the GAN points left train in {precision} too: the published ones are reused and "
+        f"each table is one precision (make tables PRECISION=auto trains in {here} and reruns them)")
+    return [f"++profile.model_params.gan.precision={precision}"]
+
+
 def table_points(table: int, profile: str, extra: list[str]) -> list:
     """The table's grid points (`mrbench.grid`), composed once for the whole run."""
     from mrbench import grid
@@ -136,6 +181,10 @@ def main(argv: list[str] | None = None) -> int:
                          "needs $MRBENCH_ORIGINAL (make tables ORIGINAL=/path/to/mr-gan) and `make original-env`")
     ap.add_argument("--no-published", action="store_true",
                     help="do not restore the published results (docs/results/<profile>-<source>/) first")
+    ap.add_argument("--gan-precision", default="published", choices=PRECISIONS,
+                    help="the GAN's precision: 'published' (default) trains the missing points in the published "
+                         "points' precision where the profile says auto, so those are reused; 'profile' keeps the "
+                         "profile's; auto|float32|bfloat16 set it (make tables PRECISION=...)")
     ap.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep, e.g. hydra/launcher=joblib")
     args = ap.parse_args(argv)
     if args.data == "mreo" and not args.data_root:
@@ -156,19 +205,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mrbench: error: {exc}", file=sys.stderr)
         return 2
     source = "mreo" if args.data == "mreo" else "simulated"
+
+    def say(text: str) -> None:
+        print(f"== make tables: {text}", flush=True)
+
+    counts: dict[str, int] = {}
     if not args.no_published:
         from mrbench import published
 
-        restored = published.restore(store, published.folder_for(args.profile, source),
-                                     log=lambda s: print(f"== make tables: {s}", flush=True))
+        folder = published.folder_for(args.profile, source)
+        restored = published.restore(store, folder, log=say)
         if restored.stale:
-            print(f"== make tables: {len(restored.stale)} published point(s) not reused, e.g. {restored.stale[0]}",
-                  flush=True)
+            say(f"{len(restored.stale)} published point(s) not reused, e.g. {restored.stale[0]}")
+        counts = published.precisions(folder, "gan")
     tables = [int(t) for t in args.tables.split(",") if t]
     extra = data_overrides(args.data, args.data_root) + list(args.overrides)
+    extra += gan_precision(args.gan_precision, args.profile, counts, extra, say)
     table_extra = {t: extra + (with_original(t, args.profile, extra) if args.with_original else []) for t in tables}
     points = {t: table_points(t, args.profile, table_extra[t]) for t in tables}
-    grid.fill_keys([p for t in tables for p in points[t]], say=lambda s: print(f"== make tables: {s}", flush=True))
+    grid.fill_keys([p for t in tables for p in points[t]], say=say)
     workers = launcher_workers(extra)
     plans = {t: pending_groups(t, points[t], store) for t in tables}
     runs_now = store_runs(store)  # one query per model and profile for the whole first estimate

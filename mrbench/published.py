@@ -311,6 +311,21 @@ def stale_reason(entry: Entry) -> str | None:
     return None
 
 
+def precisions(folder: Path, model: str) -> dict[str, int]:
+    """How many of `folder`'s readable points of `model` trained in each precision (their
+    `model.precision`): `make tables` trains the points still missing in the published one, so
+    they join the published points instead of retraining them (`make_tables.gan_precision`)."""
+    counts: dict[str, int] = {}
+    for path in sorted(Path(folder).glob("*.json")) if Path(folder).is_dir() else []:
+        try:
+            entry = read_entry(path)
+        except PublishedError:
+            continue  # restore lists it; it is rerun either way
+        if entry.params.get("model") == model and entry.params.get("model.precision"):
+            counts[entry.params["model.precision"]] = counts.get(entry.params["model.precision"], 0) + 1
+    return counts
+
+
 # -- restoring -----------------------------------------------------------------------------------
 @dataclass
 class RestoreSummary:

@@ -127,23 +127,44 @@ def auto_precision(device: str) -> str:
     return "bfloat16" if on_cpu and bf16_path() != "none" else "float32"
 
 
-def prepare(cfg: DictConfig, model_name: str) -> DictConfig:
+def model_overrides(overrides) -> set[str]:
+    """The model parameters a command line sets itself (`model.epochs=10`, `+model.x=1`,
+    `++model.x=1`): those are the user's, and a profile's budget does not overwrite them."""
+    names = set()
+    for o in overrides or ():
+        key = str(o).lstrip("+~").partition("=")[0]
+        if key.startswith("model.") and key.count(".") == 1:
+            names.add(key[len("model."):])
+    return names
+
+
+def hydra_overrides() -> list[str]:
+    """This job's command-line overrides when Hydra runs it (each job of a sweep its own), else none."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+
+
+def prepare(cfg: DictConfig, model_name: str, overrides=()) -> DictConfig:
     """The grid point's config with its profile's budget applied by name: the profile's
     `model_params.<model>` entries set those top-level parameters of `model` and nothing
-    else (a nested estimator's `batch_size` is never touched). Also gives the model the
-    run's `seed` as `random_state` and `device`, where it has them and its config leaves
-    them unset, and turns `precision: auto` into this machine's precision (`auto_precision`)."""
+    else (a nested estimator's `batch_size` is never touched), except a parameter the command
+    line sets itself (`overrides`: `profile=quick model.epochs=10` trains 10 epochs). Also gives
+    the model the run's `seed` as `random_state` and `device`, where it has them and its config
+    leaves them unset, and turns `precision: auto` into this machine's precision (`auto_precision`)."""
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     if not isinstance(out.get("model"), DictConfig) or "_target_" not in out.model:
         return out
     names = _param_names(str(out.model._target_))
     budget = OmegaConf.select(out, f"profile.model_params.{model_name}") or {}
+    users = model_overrides(overrides)
     for k, v in dict(budget).items():
         if names is not None and k not in names:
             raise ConfigError(
                 f"profile {out.profile.name} sets model_params.{model_name}.{k}, but {out.model._target_} has no "
                 f"parameter {k!r} (it has: {', '.join(sorted(names))}); fix conf/profile/{out.profile.name}.yaml")
-        out.model[k] = v
+        if k not in users:
+            out.model[k] = v
     if out.model.get("precision") == AUTO_PRECISION:
         out.model.precision = auto_precision(str(OmegaConf.select(out, "device", default="cpu")))
     if names is not None:
@@ -398,7 +419,7 @@ def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, st
     _set_threads(cfg, progress_stream)
     _warn_emulated_bf16(cfg, progress_stream)
     model_name = model_name or str(cfg.model._target_).rsplit(".", 1)[-1].lower()
-    cfg = prepare(cfg, model_name)
+    cfg = prepare(cfg, model_name, hydra_overrides())
     t0 = time.perf_counter()
     probe = build_estimator(cfg.model)  # a bad model config fails before anything is recorded
     store = store or open_store(cfg)

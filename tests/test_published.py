@@ -254,9 +254,43 @@ def test_make_tables_restores_the_published_points_before_its_sweeps(points, tmp
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report"]) == 0
     assert "== make tables: published results" in capsys.readouterr().out
     assert len(grid_points(uri)) == 2
+    assert published.precisions(folder / "smoke-simulated", "mlp") == {"float32": 1}
+    assert published.precisions(folder / "smoke-simulated", "gan") == {}
     fresh_store(tmp_path / "third", monkeypatch)
     assert make_tables.main(["--profile", "smoke", "--tables", "", "--no-report", "--no-published"]) == 0
     assert "published" not in capsys.readouterr().out
+
+
+def test_make_tables_trains_the_missing_gan_points_in_the_published_precision(monkeypatch, tmp_path):
+    """Where a profile's GAN says `precision: auto` (bfloat16 on a bf16 CPU) and its published GAN
+    points all trained in one precision, `make tables` trains the rest in that one (said on a line
+    naming the way out), so the published points are reused instead of retrained; `PRECISION=`
+    overrides it, and nothing changes where auto already agrees or the published points disagree."""
+    from mrbench import grid, make_tables
+
+    monkeypatch.setattr(runner, "bf16_path", lambda: "avx512_bf16")
+    monkeypatch.setattr(make_tables, "profile_gan_precision", lambda profile: "auto")
+    said = []
+    f32 = ["++profile.model_params.gan.precision=float32"]
+    assert make_tables.gan_precision("published", "quick", {"float32": 73}, [], said.append) == f32
+    assert "the 73 published GAN point(s) of quick trained in float32" in said[0]
+    assert "(bfloat16 here)" in said[0] and "make tables PRECISION=auto" in said[0]
+    for counts in ({}, {"float32": 2, "bfloat16": 1}, {"bfloat16": 5}):
+        assert make_tables.gan_precision("published", "quick", counts, []) == []
+    assert make_tables.gan_precision("profile", "quick", {"float32": 1}, []) == []
+    assert make_tables.gan_precision("bfloat16", "quick", {"float32": 1}, []) == [f32[0].replace("float32", "bfloat16")]
+    monkeypatch.setattr(runner, "bf16_path", lambda: "none")  # auto is float32 here already
+    assert make_tables.gan_precision("published", "quick", {"float32": 73}, []) == []
+    monkeypatch.undo()
+    assert make_tables.profile_gan_precision("paper") == "float32"  # the model's own default
+    # the repository's own: quick's published GAN points are one precision, and the default
+    # `make tables` composes quick's GAN points in it on a bf16 CPU (so they are the same points)
+    monkeypatch.setattr(runner, "bf16_path", lambda: "amx")
+    counts = published.precisions(published.folder_for("quick", "simulated"), "gan")
+    assert len(counts) == 1 and sum(counts.values()) > 70, counts
+    extra = make_tables.gan_precision("published", "quick", counts, [])
+    (point,) = grid.points(["profile=quick", "model=gan", f"cache_dir={tmp_path}", *extra])
+    assert point.cfg.model.precision == next(iter(counts))
 
 
 def test_a_table_that_reuses_a_published_point_is_added_to_its_file(points, tmp_path, monkeypatch, fresh_store):

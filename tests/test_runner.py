@@ -256,6 +256,21 @@ def test_profile_budgets_are_set_by_name_never_inside_a_nested_estimator(make_cf
         runner.prepare(cfg, "bagging")
 
 
+def test_a_command_lines_model_parameter_beats_the_profiles_budget(make_cfg):
+    """`profile=quick model.epochs=10` trains 10 epochs: a parameter the user sets on the command
+    line is theirs (the profile's budget used to overwrite it silently), in the runner and in the
+    grid `make tables` keys, so both name the same point; the rest of the budget still applies."""
+    from mrbench import grid
+
+    cfg = runner.prepare(make_cfg("model=gan", "model.epochs=7"), "gan", ["model.epochs=7", "model=gan"])
+    assert cfg.model.epochs == 7 and cfg.model.batch_size == 10  # batch_size: still smoke's
+    assert runner.prepare(make_cfg("model=gan", "model.epochs=7"), "gan").model.epochs == 1
+    assert runner.model_overrides(["+model.a=1", "++model.b=2", "model=gan", "model.c.d=3", "seed=1"]) == {"a", "b"}
+    (point,) = grid.points(["profile=smoke", "model=gan", "model.epochs=7", "cache_dir=unused"])
+    assert point.cfg.model.epochs == 7
+    assert runner.run_key(point.cfg, "gan", "fp") == runner.run_key(cfg, "gan", "fp")
+
+
 def test_real_data_path_runs_end_to_end_and_is_tagged_as_such(store, make_cfg, tmp_path):
     """Simulated touches exported in the real processed-file format go through `data=mreo`,
     and the run says which data produced it."""
@@ -428,7 +443,8 @@ def test_auto_fold_jobs_uses_a_process_pool_only_on_data_big_enough_to_pay_for_i
 def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tmp_path):
     """fold_jobs=2: each worker's fold prints epoch lines with its ETA (there were none for the
     whole fit before), and a finished fold reports its own time, not ~0 s; the workers end
-    without the teardown collections, as the command does (`mrbench.quick_exit`)."""
+    without the teardown collections, as the command does (`mrbench.quick_exit`). `model.epochs=4`
+    on the command line beats the profile's budget (smoke: 1) in the Hydra-run job."""
     import os
     import re
     import subprocess
@@ -439,7 +455,7 @@ def test_folds_fitted_in_workers_print_their_epochs_and_own_fold_times(store, tm
 
     env = with_freeze_report(tmp_path, dict(os.environ, PYTHONUNBUFFERED="1"))
     r = subprocess.run([sys.executable, "-m", "mrbench", "profile=smoke", "model=mlp", "fold_jobs=2", "device=cpu",
-                        "profile.model_params.mlp.epochs=4", f"cache_dir={tmp_path}/cache",
+                        "model.epochs=4", f"cache_dir={tmp_path}/cache",  # beats smoke's epochs: 1
                         f"hydra.run.dir={tmp_path}/out"], cwd=Path(__file__).resolve().parent.parent, env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
