@@ -143,8 +143,9 @@ def _compose_job(job: list[str], cache: dict) -> DictConfig:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     parsed = OverridesParser.create().parse_overrides(job)
-    scalars = [o for o in parsed if not o.is_add() and "." not in o.key_or_group and o.key_or_group not in GROUPS
-               and o.package is None] + [o for o in parsed if "." in o.key_or_group and not o.is_add()]
+    plain = [o for o in parsed if not (o.is_add() or o.is_force_add() or o.is_delete())]  # +, ++, ~: Hydra's
+    scalars = [o for o in plain if "." not in o.key_or_group and o.key_or_group not in GROUPS
+               and o.package is None] + [o for o in plain if "." in o.key_or_group]
     structural = [text for text, o in zip(job, parsed) if o not in scalars]
     base = cache.get(tuple(structural))
     if base is None:

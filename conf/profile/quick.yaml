@@ -12,6 +12,13 @@
 # tolerance); the MLP's, 98, by mic1s_kfold_100 and ft_loo_4 together (it was 85 before that cell ran).
 # Folds are cut before epochs: 3 of the 6 folds (3 is the fewest a verdict accepts) and 6 of
 # the 72 leave-one-object-out folds (one held-out object per material).
+# The GAN's precision is `auto` (bfloat16 where the CPU has bf16 matmuls, float32 elsewhere) since
+# the bf16 study (`python -m benchmarks.precision_study compare`, finished 2026-12-22 on an AMD
+# EPYC Zen 4; its 16 points in docs/results/precision_check-quick-simulated/): 4 cells of table 1
+# x 6 folds x 2 seeds at these epochs, bf16 - float32 = -0.07 points over 48 paired folds, plain
+# 95 % interval -0.48 to +0.33, inside +-1; `... precision_study check` keeps this file to it.
+# `make tables` trains the points still missing in the published points' precision (float32),
+# so those are reused (PRECISION=auto: this CPU's own).
 # `model_params.<model>` sets those parameters of that model only (by name, top level).
 profile:
   name: quick
@@ -22,6 +29,7 @@ profile:
   model_params:
     gan:
       epochs: 95
+      precision: auto
     original_gan:
       epochs: 95
     mlp:
