@@ -268,6 +268,9 @@ def test_a_command_lines_model_parameter_beats_the_profiles_budget(make_cfg):
     assert runner.model_overrides(["+model.a=1", "++model.b=2", "model=gan", "model.c.d=3", "seed=1"]) == {"a", "b"}
     (point,) = grid.points(["profile=smoke", "model=gan", "model.epochs=7", "cache_dir=unused"])
     assert point.cfg.model.epochs == 7
+    # a force-add into the profile (what `make tables PRECISION=...` passes) composes through Hydra
+    (added,) = grid.points(["profile=smoke", "model=gan", "++profile.model_params.gan.precision=bfloat16"])
+    assert added.cfg.model.precision == "bfloat16"
     assert runner.run_key(point.cfg, "gan", "fp") == runner.run_key(cfg, "gan", "fp")
 
 
