@@ -146,6 +146,8 @@ def _compose_job(job: list[str], cache: dict) -> DictConfig:
     plain = [o for o in parsed if not (o.is_add() or o.is_force_add() or o.is_delete())]  # +, ++, ~: Hydra's
     scalars = [o for o in plain if "." not in o.key_or_group and o.key_or_group not in GROUPS
                and o.package is None] + [o for o in plain if "." in o.key_or_group]
+    if {o.key_or_group for o in scalars} & {o.key_or_group for o in parsed if o not in plain}:
+        scalars = []  # a key set both plainly and by +/++/~: only Hydra's own order says which wins
     structural = [text for text, o in zip(job, parsed) if o not in scalars]
     base = cache.get(tuple(structural))
     if base is None:

@@ -114,6 +114,10 @@ def gan_precision(choice: str, profile: str, published_counts: dict[str, int], e
 
     if choice == "profile":
         return []
+    own = [o for o in extra if o.lstrip("+~").partition("=")[0] in ("model.precision", "profile.model_params.gan.precision")]
+    if own:  # the user's own overrides say it; theirs win
+        say(f"the GAN's precision is set by {own[-1]}, so PRECISION={choice} is not applied")
+        return []
     if choice != "published":
         return [f"++profile.model_params.gan.precision={choice}"]
     if profile_gan_precision(profile) != AUTO_PRECISION or len(published_counts) != 1:
@@ -183,8 +187,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="do not restore the published results (docs/results/<profile>-<source>/) first")
     ap.add_argument("--gan-precision", default="published", choices=PRECISIONS,
                     help="the GAN's precision: 'published' (default) trains the missing points in the published "
-                         "points' precision where the profile says auto, so those are reused; 'profile' keeps the "
-                         "profile's; auto|float32|bfloat16 set it (make tables PRECISION=...)")
+                         "points' precision where the profile says auto, so those are reused (with --no-published: "
+                         "the profile's); 'profile' keeps the profile's; auto|float32|bfloat16 set it "
+                         "(make tables PRECISION=...); a precision in the overrides wins over all of these")
     ap.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep, e.g. hydra/launcher=joblib")
     args = ap.parse_args(argv)
     if args.data == "mreo" and not args.data_root:

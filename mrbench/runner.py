@@ -129,7 +129,8 @@ def auto_precision(device: str) -> str:
 
 def model_overrides(overrides) -> set[str]:
     """The model parameters a command line sets itself (`model.epochs=10`, `+model.x=1`,
-    `++model.x=1`): those are the user's, and a profile's budget does not overwrite them."""
+    `++model.x=1`, or deletes, `~model.epochs`: the model's own default): those are the user's,
+    and a profile's budget does not overwrite them."""
     names = set()
     for o in overrides or ():
         key = str(o).lstrip("+~").partition("=")[0]
@@ -413,13 +414,16 @@ def _warn_emulated_bf16(cfg: DictConfig, progress_stream) -> None:
                           "use model.precision=float32")
 
 
-def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, store=None) -> RunResult:
-    """Run (or reuse) one grid point and record it; raises on failure after recording it FAILED."""
+def run(cfg: DictConfig, model_name: str | None = None, progress_stream=None, store=None,
+        overrides: list[str] | None = None) -> RunResult:
+    """Run (or reuse) one grid point and record it; raises on failure after recording it FAILED.
+    `overrides`: the command line the config was composed with (what `prepare` keeps from the
+    profile's budget); by default the running Hydra job's, none outside one."""
     validate(cfg)
     _set_threads(cfg, progress_stream)
-    _warn_emulated_bf16(cfg, progress_stream)
     model_name = model_name or str(cfg.model._target_).rsplit(".", 1)[-1].lower()
-    cfg = prepare(cfg, model_name, hydra_overrides())
+    cfg = prepare(cfg, model_name, hydra_overrides() if overrides is None else overrides)
+    _warn_emulated_bf16(cfg, progress_stream)  # after prepare: a profile's precision counts too
     t0 = time.perf_counter()
     probe = build_estimator(cfg.model)  # a bad model config fails before anything is recorded
     store = store or open_store(cfg)

@@ -278,6 +278,9 @@ def test_make_tables_trains_the_missing_gan_points_in_the_published_precision(mo
     for counts in ({}, {"float32": 2, "bfloat16": 1}, {"bfloat16": 5}):
         assert make_tables.gan_precision("published", "quick", counts, []) == []
     assert make_tables.gan_precision("profile", "quick", {"float32": 1}, []) == []
+    for own in ("model.precision=bfloat16", "++profile.model_params.gan.precision=bfloat16"):  # the user's wins
+        assert make_tables.gan_precision("published", "quick", {"float32": 73}, [own], said.append) == []
+        assert said[-1] == f"the GAN's precision is set by {own}, so PRECISION=published is not applied"
     assert make_tables.gan_precision("bfloat16", "quick", {"float32": 1}, []) == [f32[0].replace("float32", "bfloat16")]
     monkeypatch.setattr(runner, "bf16_path", lambda: "none")  # auto is float32 here already
     assert make_tables.gan_precision("published", "quick", {"float32": 73}, []) == []

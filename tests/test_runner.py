@@ -271,6 +271,9 @@ def test_a_command_lines_model_parameter_beats_the_profiles_budget(make_cfg):
     # a force-add into the profile (what `make tables PRECISION=...` passes) composes through Hydra
     (added,) = grid.points(["profile=smoke", "model=gan", "++profile.model_params.gan.precision=bfloat16"])
     assert added.cfg.model.precision == "bfloat16"
+    for both in (["model.epochs=7", "++model.epochs=3"], ["++model.epochs=3", "model.epochs=7"]):
+        (point,) = grid.points(["profile=smoke", "model=gan", *both])  # one key set two ways: Hydra's order
+        assert point.cfg.model.epochs == make_cfg("model=gan", *both).model.epochs == int(both[1][-1])
     assert runner.run_key(point.cfg, "gan", "fp") == runner.run_key(cfg, "gan", "fp")
 
 
@@ -404,15 +407,17 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg, mon
     assert f"; measured on other CPUs ({here}): this one may take another time)" in out.getvalue()
 
 
-@pytest.mark.parametrize("path, precision, warned", [("none", "bfloat16", True), ("amx", "bfloat16", False),
-                                                     ("none", "float32", False)])
+@pytest.mark.parametrize("path, precision, warned, via", [
+    ("none", "bfloat16", True, "model"), ("none", "bfloat16", True, "++profile.model_params.mlp"),
+    ("amx", "bfloat16", False, "model"), ("none", "float32", False, "model")])
 def test_bf16_on_a_cpu_without_bf16_matmuls_is_flagged_before_training(store, make_cfg, monkeypatch,
-                                                                        path, precision, warned):
+                                                                        path, precision, warned, via):
+    """Flagged whether the command line or a profile's budget (`make tables PRECISION=bfloat16`) asks."""
     import io
 
     monkeypatch.setattr(runner, "bf16_path", lambda: path)
     out = io.StringIO()
-    runner.run(make_cfg("model=mlp", f"model.precision={precision}", "profile.model_params.mlp.epochs=1",
+    runner.run(make_cfg("model=mlp", f"{via}.precision={precision}", "profile.model_params.mlp.epochs=1",
                         "device=cpu"), model_name="mlp", progress_stream=out)
     text = out.getvalue()
     assert ("no bf16 matmul instructions" in text) is warned
