@@ -13,6 +13,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from mrbench import overrides as overrides_of
+
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 TABLES = (1, 2, 3, 4, 5, 6)
 
@@ -98,8 +100,7 @@ def points(overrides: list[str]) -> list[GridPoint]:
         default_model = str(base.hydra.runtime.choices.get("model"))
         composed: dict[tuple[str, ...], DictConfig] = {}
         for job in _jobs_of(base, overrides):
-            chosen = dict(o.lstrip("+").partition("=")[::2] for o in job)
-            model_name = chosen.get("model", default_model)
+            model_name = overrides_of.value_of(job, "model") or default_model
             cfg = prepare(_compose_job(job, composed), model_name, job)
             out.append(GridPoint(job, cfg, model_name, run_key(cfg, model_name, fingerprint=None)))
     return out

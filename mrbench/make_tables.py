@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 
+from mrbench import overrides as overrides_of
 from mrbench.interrupts import STOPPED
 from mrbench.tables_eta import Eta, launcher_workers, store_runs, sweeps_eta
 
@@ -65,7 +66,7 @@ def sweep_command(table: int, profile: str, extra: list[str]) -> list[str]:
 
 def _config_overrides(extra: list[str]) -> list[str]:
     """The overrides that change grid points (Hydra's launcher settings do not)."""
-    return [o for o in extra if not o.lstrip("+").startswith("hydra")]
+    return [o for o, key in zip(extra, overrides_of.keys(extra)) if not overrides_of.is_hydra_setting(key)]
 
 
 def with_original(table: int, profile: str, extra: list[str]) -> list[str]:
@@ -97,8 +98,7 @@ def profile_gan_precision(profile: str) -> str:
 
 
 def _device_of(extra: list[str]) -> str:
-    devices = [o.partition("=")[2] for o in extra if o.lstrip("+").partition("=")[0] == "device"]
-    return devices[-1] if devices else "auto"
+    return overrides_of.value_of(extra, "device") or "auto"
 
 
 def gan_precision(choice: str, profile: str, published_counts: dict[str, int], extra: list[str],
@@ -114,7 +114,8 @@ def gan_precision(choice: str, profile: str, published_counts: dict[str, int], e
 
     if choice == "profile":
         return []
-    own = [o for o in extra if o.lstrip("+~").partition("=")[0] in ("model.precision", "profile.model_params.gan.precision")]
+    own = [o for o, key in zip(extra, overrides_of.keys(extra))
+           if key in ("model.precision", "profile.model_params.gan.precision")]
     if own:  # the user's own overrides say it; theirs win
         say(f"the GAN's precision is set by {own[-1]}, so PRECISION={choice} is not applied")
         return []

@@ -131,12 +131,10 @@ def model_overrides(overrides) -> set[str]:
     """The model parameters a command line sets itself (`model.epochs=10`, `+model.x=1`,
     `++model.x=1`, or deletes, `~model.epochs`: the model's own default): those are the user's,
     and a profile's budget does not overwrite them."""
-    names = set()
-    for o in overrides or ():
-        key = str(o).lstrip("+~").partition("=")[0]
-        if key.startswith("model.") and key.count(".") == 1:
-            names.add(key[len("model."):])
-    return names
+    from mrbench import overrides as overrides_of
+
+    return {key[len("model."):] for key in overrides_of.keys(overrides)
+            if key.startswith("model.") and key.count(".") == 1}
 
 
 def hydra_overrides() -> list[str]:

@@ -54,15 +54,12 @@ def duration(minutes: float) -> str:
 
 def launcher_workers(overrides: Iterable[str]) -> int:
     """Points a sweep runs at once: Hydra's joblib `n_jobs`, else one (the basic launcher)."""
-    n = 1
-    for o in overrides:
-        key, _, value = o.lstrip("+").partition("=")
-        if key == "hydra.launcher.n_jobs":
-            try:
-                n = int(value)
-            except ValueError:
-                n = 1
-    return max(1, n)
+    from mrbench import overrides as overrides_of
+
+    try:
+        return max(1, int(overrides_of.value_of(overrides, "hydra.launcher.n_jobs") or 1))
+    except ValueError:
+        return 1
 
 
 def n_folds(cfg) -> int | None:
