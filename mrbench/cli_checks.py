@@ -92,12 +92,23 @@ def _extra_conf_dirs(args: list[str]) -> list[Path]:
             dirs.append(Path(args[i + 1]))
         elif a.startswith("--config-dir="):
             dirs.append(Path(a.split("=", 1)[1]))
-        elif a.startswith("hydra.searchpath="):
-            for item in a.split("=", 1)[1].strip("[]").split(","):
-                item = item.strip().strip("'\"")
-                if item.startswith("file://"):
-                    dirs.append(Path(item[len("file://"):]))
+        elif not a.startswith("-") and "searchpath" in a:
+            dirs += _searchpath_dirs(a)
     return [d for d in dirs if d.is_dir()]
+
+
+def _searchpath_dirs(text: str) -> list[Path]:
+    """The `file://` folders of a `hydra.searchpath=[...]` override (`+`/`++` too), as Hydra parses it."""
+    from mrbench import overrides as overrides_of
+
+    try:
+        (ov,) = overrides_of.parse([text])
+    except ValueError:
+        return []  # Hydra reports its own grammar errors
+    if ov.key_or_group != "hydra.searchpath" or ov.is_delete() or ov.is_sweep_override():
+        return []
+    items = ov.value() if isinstance(ov.value(), list) else [ov.value()]
+    return [Path(str(i)[len("file://"):]) for i in items if str(i).startswith("file://")]
 
 
 def _overrides(args: list[str]) -> list[str]:
@@ -132,23 +143,21 @@ def _check_choice(group: str, ov, conf_dirs: list[Path]) -> None:
 
 def check(args: list[str]) -> None:
     """Raise `OverrideError` for the first override whose key is unknown or whose number is not one."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
+    from mrbench import overrides as overrides_of
 
     conf_dirs = [CONF_DIR, *_extra_conf_dirs(args)]
     file_keys, groups = _file_keys(conf_dirs)
     known = _schema_keys() | file_keys | groups
-    parser = OverridesParser.create()
     for text in _overrides(args):
         try:
-            ov = parser.parse_override(text)
-        except HydraException:
+            (ov,) = overrides_of.parse([text])
+        except ValueError:
             continue  # Hydra reports its own grammar errors
         key = ov.key_or_group
         if key in groups and not ov.is_delete():
             _check_choice(key, ov, conf_dirs)
             continue
-        if key == "hydra" or key.startswith(("hydra.", "hydra/", "profile.model_params.")) or ov.is_delete():
+        if overrides_of.is_hydra_setting(key) or key.startswith("profile.model_params.") or ov.is_delete():
             continue  # Hydra's own settings, a deletion
         if key not in known:
             close = difflib.get_close_matches(key, sorted(known), n=4, cutoff=0.6)

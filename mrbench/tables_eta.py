@@ -56,9 +56,10 @@ def launcher_workers(overrides: Iterable[str]) -> int:
     """Points a sweep runs at once: Hydra's joblib `n_jobs`, else one (the basic launcher)."""
     from mrbench import overrides as overrides_of
 
+    n_jobs = overrides_of.value_of(overrides, "hydra.launcher.n_jobs")
     try:
-        return max(1, int(overrides_of.value_of(overrides, "hydra.launcher.n_jobs") or 1))
-    except ValueError:
+        return max(1, int(n_jobs or 1))
+    except ValueError:  # an interpolation, say: Hydra resolves it, the estimate assumes one
         return 1
 
 

@@ -36,3 +36,12 @@ def test_callers_agree_on_prefixes():
     assert launcher_workers(["hydra.launcher.n_jobs=${oc.env:N}"]) == 1  # not a number here: one
     kept = ["labeled_pct=4", "+x=1", "hydrate=2"]
     assert _config_overrides(["hydra/launcher=joblib", "~hydra.sweep.dir", "++hydra.launcher.n_jobs=2", *kept]) == kept
+
+
+def test_config_dirs_of_a_searchpath_in_any_form(tmp_path):
+    from mrbench.cli_checks import _extra_conf_dirs
+
+    a, b = tmp_path / "a", tmp_path / "b c"
+    a.mkdir(), b.mkdir()
+    assert _extra_conf_dirs([f"++hydra.searchpath=[file://{a},'file://{b}']", "model=svm"]) == [a, b]
+    assert _extra_conf_dirs([f"hydra.searchpath=[file://{a}]", "hydra.searchpath=[("]) == [a]  # bad: Hydra's to report
