@@ -17,16 +17,15 @@ points would rerun), so the measurement comes first.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import torch
 
+from mrbench import bench_record
 from mrbench.cpu import cpu_summary
 from mrbench.nets import Discriminator, Generator
 
-BENCH = Path(__file__).resolve().parent.parent / "reports" / "bench.json"
 BETAS, LR, EPS = (0.5, 0.999), 3e-4, 1e-8
 
 
@@ -43,8 +42,6 @@ class Update:
         self.w = [w.clone() for w in weights]
         self.low = [w.to(torch.bfloat16) for w in weights]
         self.grads_low = grads_low
-        self.m = [torch.zeros_like(w) for w in weights]
-        self.v = [torch.zeros_like(w) for w in weights]
 
 
 class ThreePasses(Update):
@@ -85,6 +82,8 @@ class OnePass(Update):
 
     def __init__(self, weights, grads_low):
         super().__init__(weights, grads_low)
+        self.m = [torch.zeros_like(w) for w in weights]  # Adam's moments (ThreePasses: the optimizer's)
+        self.v = [torch.zeros_like(w) for w in weights]
         self.step = torch.zeros((), dtype=torch.float32)
         self.fn = torch.compile(_adam_pass, fullgraph=True, dynamic=False)
 
@@ -113,10 +112,11 @@ def largest_difference(a: list[torch.Tensor], b: list[torch.Tensor]) -> float:
     return max(float((x - y).abs().max()) for x, y in zip(a, b))
 
 
-def projection(saved_ms: float, bench: Path) -> str:
-    if not bench.is_file():
-        return f"no bench record at {bench} (make bench): no projection"
-    record = json.loads(bench.read_text())
+def projection(saved_ms: float, bench: Path | None = None) -> str:
+    """bf16's step from this CPU's bench record, less `saved_ms` (a record from another CPU is not used)."""
+    record, why = bench_record.load(bench)
+    if record is None:
+        return f"{why}: no projection"
     roof = (record.get("roofline") or {}).get("bfloat16")
     if not roof:
         return f"the bench record ({record['machine']['cpu']}) has no bf16 roofline: no projection"
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--features", type=int, default=1200, help="input width (the bench's 1,200)")
     ap.add_argument("--repeats", type=int, default=50, help="updates per sample")
-    ap.add_argument("--bench", type=Path, default=BENCH)
+    ap.add_argument("--bench", type=Path, default=None, help="bench record (default: reports/bench.json)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     torch.manual_seed(0)

@@ -4,7 +4,7 @@ import torch
 from benchmarks import fused_update
 
 
-def test_one_compiled_pass_updates_as_the_three_passes_do(capsys, tmp_path):
+def test_one_compiled_pass_updates_as_the_three_passes_do(tmp_path):
     torch.manual_seed(0)
     weights = [torch.randn(1, 37, 5), torch.randn(1, 1, 5), torch.randn(300)]
     grads = [(torch.randn_like(w) * 1e-2).to(torch.bfloat16) for w in weights]
