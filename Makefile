@@ -13,14 +13,17 @@ PYTEST_ARGS ?=
 # out in collection order, the longest first (tests/conftest.py: LONG_FILES).
 TEST_WORKERS ?= 2
 BENCH_ARGS ?=
+TORCH_VERSION := 2.13.0+cpu
+TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 
 .PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish precision-study
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	# The exact CPU torch first: a looser pin would pull a multi-GB CUDA build.
-	$(PY) -m pip install -q torch==2.13.0
+	# The exact CPU build of torch first (PyPI's plain torch==2.13.0 is the multi-GB CUDA build):
+	# from the configured indexes and wheel folders where they hold it, else from PyTorch's CPU index.
+	$(PY) -m pip install -q 'torch==$(TORCH_VERSION)' 2>/dev/null || $(PY) -m pip install -q 'torch==$(TORCH_VERSION)' --extra-index-url $(TORCH_INDEX)
 	$(PY) -m pip install -q -c requirements.lock -e '.[dev]'
 	touch $(STAMP)
 
@@ -55,8 +58,10 @@ PRELOAD := $(if $(wildcard $(JEMALLOC)),LD_PRELOAD=$(JEMALLOC))
 # PRECISION=published (default: where the profile's GAN is `auto`, the missing points train in the
 # published points' precision, so those are reused) | profile | auto | float32 | bfloat16.
 PRECISION ?= published
+# PUBLISHED=no: leave docs/results/ out of the store (every missing point trains here).
+PUBLISHED ?= yes
 tables: $(STAMP)
-	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) --gan-precision $(PRECISION) $(OVERRIDES)
+	$(if $(ORIGINAL),MRBENCH_ORIGINAL='$(ORIGINAL)') $(PRELOAD) $(PY) -m mrbench.make_tables --profile $(PROFILE) --data $(DATA) $(if $(DATA_ROOT),--data-root $(DATA_ROOT)) $(if $(TABLES),--tables $(TABLES)) $(if $(ORIGINAL),--with-original) --gan-precision $(PRECISION) $(if $(filter no,$(PUBLISHED)),--no-published) $(OVERRIDES)
 
 # Write the store's finished grid points of PROFILE into docs/results/<profile>-simulated/ (commit
 # them: `make tables` restores them first on any checkout, so the tables build up over sessions).
