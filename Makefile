@@ -1,5 +1,7 @@
 # mrbench: one-command set-up, tests, tables, UI.
 SHELL := /bin/bash
+# MLflow's usage telemetry off in every target (server and UI included); set it to false to allow it.
+export MLFLOW_DISABLE_TELEMETRY ?= true
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python

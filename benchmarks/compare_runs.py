@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
+
 # Parameters that describe the point's cell in the printed lines, when present.
 CELL_PARAMS = ("table", "modality", "labeled_pct", "window_step", "protocol", "seed")
 

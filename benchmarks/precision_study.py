@@ -36,6 +36,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
+
 ROOT = Path(__file__).resolve().parents[1]
 CELLS = (("force_temperature", 4), ("force_temperature", 50), ("force", 16), ("temperature", 100))
 SEEDS = (0, 1)

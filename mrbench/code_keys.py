@@ -27,7 +27,7 @@ NOT_RESULT_CODE = (
     "mrbench.config", "mrbench.progress", "mrbench.tracking", "mrbench.results_store",
     "mrbench.mlflow_store", "mrbench.report", "mrbench.ui", "mrbench.__main__", "mrbench.make_tables",
     "mrbench.grid", "mrbench.plots", "mrbench.provenance", "mrbench.code_keys", "mrbench.cli_checks",
-    "mrbench.runner", "mrbench.fingerprints", "mrbench.data.__main__", "mrbench.data.calibrate",
+    "mrbench.runner", "mrbench.fingerprints", "mrbench.data.__main__", "mrbench.data.calibrate", "mrbench.telemetry_off",
 )
 
 # Non-Python sources a module compiles or loads at run time.

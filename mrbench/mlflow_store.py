@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 from urllib.parse import urlparse
 
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
 from mlflow.entities import ViewType
 from mlflow.exceptions import MlflowException
 

@@ -27,6 +27,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
+
 FORMAT = 1
 ROOT = Path(__file__).resolve().parent.parent
 PUBLISHED_DIR = ROOT / "docs" / "results"

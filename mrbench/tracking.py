@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 from typing import Iterable
 
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
 from mlflow.entities import Metric, Param, RunStatus, ViewType
 from mlflow.tracking import MlflowClient
 

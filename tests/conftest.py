@@ -1,6 +1,7 @@
 """Shared fixtures: an isolated MLflow store and feature cache per test, Hydra composition."""
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import tempfile
@@ -10,6 +11,9 @@ from pathlib import Path
 # when pytest's subprocess tests run sweeps); subprocesses inherit it through the env.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")
+# No MLflow usage telemetry from tests (MLflow reads this when it is imported: before any test
+# module imports it), and the noise kernel built into a temporary folder, not the user's cache.
+os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 # Machine-dependent choices (threads, stacked folds on CPU) must not depend on a bench record
 # left on the machine running the tests.
 os.environ["MRBENCH_BENCH_RECORD"] = str(Path(os.devnull) / "no-bench-record.json")
@@ -21,6 +25,9 @@ _SHM = Path("/dev/shm")
 if "TMPDIR" not in os.environ and _SHM.is_dir() and os.access(_SHM, os.W_OK):
     os.environ["TMPDIR"] = str(_SHM)
     tempfile.tempdir = None  # computed again from TMPDIR
+if "MRBENCH_KERNEL_DIR" not in os.environ:
+    os.environ["MRBENCH_KERNEL_DIR"] = tempfile.mkdtemp(prefix="mrbench-kernels-")
+    atexit.register(shutil.rmtree, os.environ["MRBENCH_KERNEL_DIR"], True)
 
 import pytest
 from hydra import compose, initialize_config_dir

@@ -106,7 +106,7 @@ def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch, fresh_sto
     fresh_store(tmp_path, monkeypatch)  # the default store's path, migrated once per session
     out = tmp_path / "study"
     args = ["run", "--out", str(out), "--cells", "ft_kfold_4", "ft_pool_960", "--workers", "2", "--fresh",
-            "--set", *SMOKE]
+            "--set", *SMOKE, f"cache_dir={tmp_path / 'cache'}"]
     assert main(args) == 0
     files = sorted((out / "units").glob("*.csv"))
     assert len(files) == 12  # (GAN + MLP) x 4 on the first cell, GAN x 4 on the pool cell
@@ -128,7 +128,8 @@ def test_study_runs_resumes_and_reports(tmp_path, capsys, monkeypatch, fresh_sto
     again = tmp_path / "again"
     capsys.readouterr()
     assert main(["run", "--out", str(again), "--cells", "ft_kfold_4", "ft_pool_960", "--no-mlflow",
-                 "--published", str(out / "convergence.csv"), "--set", *SMOKE]) == 0
+                 "--published", str(out / "convergence.csv"), "--set", *SMOKE,
+                 f"cache_dir={tmp_path / 'cache'}"]) == 0
     said = capsys.readouterr().out
     assert "12 unit(s) restored" in said and "0 to train" in said
     restored = pd.read_csv(again / "units" / "ft_kfold_4__gan__seed1__fold1.csv")

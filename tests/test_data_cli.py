@@ -54,7 +54,8 @@ def test_calibrate_tiny(tmp_path, capsys):
     assert [(r["protocol"], r["modality"]) for r in rows] == [
         ("kfold6", "force_temperature"), ("kfold6", "temperature"), ("loo", "force_temperature")]
     assert rows[0]["n_folds"] == 6 and rows[2]["n_folds"] == 6
-    assert all(0 <= r["accuracy"] <= 100 for r in rows)
+    # well above chance (16.7 % over six materials) even on 36 touches: 89, 64, 61 % when written
+    assert all(40 < r["accuracy"] <= 100 for r in rows), [r["accuracy"] for r in rows]
 
 
 def test_bad_source_root_is_a_clear_error(tmp_path, capsys):

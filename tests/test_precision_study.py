@@ -1,4 +1,5 @@
 """The bf16 study's driver: which points it runs, in which experiment, and where bf16 is refused."""
+import argparse
 import sys
 from pathlib import Path
 
@@ -50,8 +51,12 @@ def test_no_point_starts_after_the_stop_time_even_across_midnight(capsys, monkey
 
 def test_a_stop_time_that_is_not_a_time_of_day_is_refused():
     assert precision_study.clock("18:25") == (18, 25)
-    with pytest.raises(SystemExit):
+    for bad in ("25:00", "18:60", "1825", "noon"):
+        with pytest.raises(argparse.ArgumentTypeError, match="not a time of day as HH:MM"):
+            precision_study.clock(bad)
+    with pytest.raises(SystemExit) as stop:  # reached only when clock refuses 25:00 (above)
         precision_study.main(["run", "--stop-after", "25:00"])
+    assert stop.value.code == 2  # argparse's usage error: nothing ran
 
 
 def test_the_published_study_restores_and_the_readme_quotes_its_pooled_difference(tmp_path, monkeypatch,

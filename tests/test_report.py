@@ -390,7 +390,8 @@ def test_index_html_has_every_table_the_paper_values_and_figures(report):
         assert f'id="table-{t}"' in page and f"<h2>Table {t}:" in page
     assert "Table 1: Table 1" not in page and "<h2>Table 1: GAN" in page
     assert 'id="meta-profile">smoke<' in page and 'id="meta-commit">abc1234def' in page
-    assert "paper 88.8" in page or "paper " in page
+    cell = res[(res.table == 1) & res["mean"].notna() & res["paper"].notna()].iloc[0]  # a measured cell
+    assert f'<span class="ref">paper {cell["paper"]:.1f}, &Delta;' in page
     assert page.count("data:image/png;base64,") == 6  # figures inline: the page opens anywhere
     assert "http://" not in page.replace("http://www.w3.org", "") and "https://" not in page
     assert 'class="num gan-better"' in page  # the paired test's colour

@@ -68,7 +68,11 @@ def test_sign_flip_exact_and_monte_carlo():
     a = np.clip(b + 8 + rng.normal(0, 5, 72), 0, 100)
     res = paired_test(a, b, "loo")
     assert res.test == "sign-flip permutation" and res.n == 72 and res.p < 0.001 and res.mean_diff > 0
-    assert sign_flip_test(a - b) == sign_flip_test(a - b)  # seeded: same answer every time
+    # Seeded Monte Carlo (n > 16): the same answer every time, another seed another estimate; on
+    # differences whose p lies well inside (0, 1), where a resample can reach the observed mean.
+    d72 = np.random.default_rng(5).normal(0.3, 5, 72)
+    p0 = sign_flip_test(d72, seed=0)
+    assert 0.05 < p0 < 0.95 and sign_flip_test(d72, seed=0) == p0 and sign_flip_test(d72, seed=1) != p0
     with pytest.raises(ValueError, match="same folds"):
         paired_test(a, b[:5], "loo")
 

@@ -289,13 +289,11 @@ def test_authenticated_server_refuses_anonymous_and_takes_a_worker(auth_env, tmp
                               timeout=300)
         assert proc.returncode == 0, f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
         c = MlflowClient(tracking_uri=server.url)
-        os.environ["MLFLOW_TRACKING_USERNAME"], os.environ["MLFLOW_TRACKING_PASSWORD"] = \
-            "admin", PASSWORD
-        try:
+        with pytest.MonkeyPatch.context() as login:  # restores whatever was set before
+            login.setenv("MLFLOW_TRACKING_USERNAME", "admin")
+            login.setenv("MLFLOW_TRACKING_PASSWORD", PASSWORD)
             runs = c.search_runs([server.experiment_id],
                                  filter_string="tags.`mrbench.run_kind` = 'grid_point'")
-        finally:
-            del os.environ["MLFLOW_TRACKING_USERNAME"], os.environ["MLFLOW_TRACKING_PASSWORD"]
         assert [(r.info.status, r.data.params["model"]) for r in runs] == [("FINISHED", "svm")]
         # without a login the same worker is turned away
         anon = {k: v for k, v in env.items() if not k.startswith("MLFLOW_TRACKING_USER")

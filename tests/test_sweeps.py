@@ -100,12 +100,10 @@ def test_table1_and_table3_sweeps_fill_exactly_their_grids(tmp_path, env):
 
     from mrbench.report import compile_report
 
-    os.environ["MLFLOW_TRACKING_URI"] = env["MLFLOW_TRACKING_URI"]
-    try:
+    with pytest.MonkeyPatch.context() as mp:  # restores whatever was set before
+        mp.setenv("MLFLOW_TRACKING_URI", env["MLFLOW_TRACKING_URI"])
         paths = compile_report(out=tmp_path / "reports", profile="smoke", source="simulated",
                                tracking_uri=env["MLFLOW_TRACKING_URI"], make_figures=False, log_to_mlflow=False)
-    finally:
-        os.environ.pop("MLFLOW_TRACKING_URI")
     res = pd.read_csv(paths.results)
     filled = res.dropna(subset=["mean"])
     assert set(filled.table) == {1, 3}  # a run fills only the tables whose sweeps asked for it

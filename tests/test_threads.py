@@ -1,6 +1,8 @@
 """The default thread count: idle cores, capped by what the bench measured on this CPU."""
 import json
 
+import pytest
+
 from mrbench import threads
 from mrbench.cpu import BF16_PATHS, bf16_path, cpu_summary, model_name
 
@@ -32,9 +34,15 @@ def test_the_bench_caps_threads_when_a_second_one_did_not_help(tmp_path):
     assert c.threads == 2 and "another machine" in c.why
 
 
-def test_cpu_path_is_named():
-    assert bf16_path() in BF16_PATHS
-    assert cpu_summary().endswith(f"[{bf16_path()}]")
+@pytest.mark.parametrize("cpu_flags, path", [({"avx512f", "avx512_bf16", "amx_bf16", "amx_tile"}, "amx"),
+                                             ({"avx512f", "avx512_bf16"}, "avx512_bf16"),
+                                             ({"avx2", "fma"}, "none"), (set(), "none")])
+def test_cpu_path_is_read_from_the_flags(monkeypatch, cpu_flags, path):
+    import mrbench.cpu as cpu
+
+    monkeypatch.setattr(cpu, "_cpuinfo", lambda: ("Some CPU", frozenset(cpu_flags)))
+    assert bf16_path() == path and path in BF16_PATHS
+    assert cpu_summary() == f"Some CPU [{path}]"
 
 
 def test_omp_num_threads_is_taken_as_given(tmp_path):

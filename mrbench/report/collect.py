@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
 from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
