@@ -12,7 +12,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")
 # No MLflow usage telemetry from tests (MLflow reads this when it is imported: before any test
-# module imports it), and the noise kernel built into a temporary folder, not the user's cache.
+# module imports it).
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 # Machine-dependent choices (threads, stacked folds on CPU) must not depend on a bench record
 # left on the machine running the tests.
@@ -25,6 +25,7 @@ _SHM = Path("/dev/shm")
 if "TMPDIR" not in os.environ and _SHM.is_dir() and os.access(_SHM, os.W_OK):
     os.environ["TMPDIR"] = str(_SHM)
     tempfile.tempdir = None  # computed again from TMPDIR
+# The noise kernel is built into a temporary folder, not the user's ~/.cache (subprocesses too).
 if "MRBENCH_KERNEL_DIR" not in os.environ:
     os.environ["MRBENCH_KERNEL_DIR"] = tempfile.mkdtemp(prefix="mrbench-kernels-")
     atexit.register(shutil.rmtree, os.environ["MRBENCH_KERNEL_DIR"], True)
