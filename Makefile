@@ -15,7 +15,8 @@ PYTEST_ARGS ?=
 # out in collection order, the longest first (tests/conftest.py: LONG_FILES).
 TEST_WORKERS ?= 2
 BENCH_ARGS ?=
-TORCH_VERSION := 2.13.0+cpu
+# torch's build as requirements.lock pins it (2.13.0+cpu): one pin, read here, not typed twice.
+TORCH_VERSION := $(shell sed -n 's/^torch==//p' requirements.lock)
 TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 
 .PHONY: install test test-slow tables report ui server bench clean browser jemalloc original-env convergence publish precision-study
