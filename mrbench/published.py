@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import mrbench.telemetry_off  # noqa: F401  (before MLflow: its telemetry stays off)
+from mrbench import published_folds
 
 FORMAT = 1
 ROOT = Path(__file__).resolve().parent.parent
@@ -178,6 +179,8 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
         n += 1
     log(f"published: {n} grid point(s) written to {out} ({len(newest)} finished in the store for "
         f"profile={profile} source={source})")
+    published_folds.export(client, exp.experiment_id, profile, source, out,
+                           {r.data.tags[tracking.KEY_TAG] for r in runs}, log=log)
     if stale:
         log(f"  {len(stale)} not written: made by other code, config or data than this checkout's, or "
             "not restorable (`make tables` reruns them; publish after that)")
@@ -336,11 +339,14 @@ class RestoreSummary:
     stale: list[str] = field(default_factory=list)
     invalid: list[str] = field(default_factory=list)
     tables_added: int = 0  # present points told a table their published file names
+    unfinished: int = 0  # unfinished points whose completed folds were logged (`published_folds`)
 
     def line(self, folder: Path) -> str:
         parts = [f"{self.restored} restored", f"{self.present} already in the store"]
         if self.tables_added:
             parts.append(f"{self.tables_added} of those given a table their file names")
+        if self.unfinished:
+            parts.append(f"completed folds of {self.unfinished} unfinished point(s) (kept by their next run)")
         if self.stale:
             parts.append(f"{len(self.stale)} made by other code or data (rerun)")
         if self.invalid:
@@ -417,8 +423,6 @@ def restore(store, folder: Path, log=print, curves: bool = True, folds: bool = T
     folder = Path(folder)
     summary = RestoreSummary()
     files = sorted(folder.glob("*.json")) if folder.is_dir() else []
-    if not files:
-        return summary
     finished = store.finished_runs([p.stem for p in files])
     for path in files:
         if path.stem in finished:
@@ -440,6 +444,13 @@ def restore(store, folder: Path, log=print, curves: bool = True, folds: bool = T
             summary.present += 1
             continue
         summary.restored += 1
+    if folds:  # a throw-away store for the report has no use for unfinished points' folds
+        pending = [p.stem for p in published_folds.folder_of(folder).glob("*.json")] \
+            if published_folds.folder_of(folder).is_dir() else []
+        summary.unfinished, refused = published_folds.restore(store, folder, set(store.finished_runs(pending)))
+        summary.invalid += refused
+    if not (files or summary.unfinished or summary.invalid):
+        return summary  # nothing published here
     log(summary.line(folder))
     for line in summary.invalid:
         log(f"  {line}")

@@ -1,4 +1,5 @@
-"""Faults injected into the results store's calls: the one helper the interrupt and resume tests share."""
+"""Faults injected into the results store's calls, and a spy on the folds the runner fits: the helpers
+the interrupt and resume tests share."""
 from __future__ import annotations
 
 from mrbench.mlflow_store import MlflowStore
@@ -16,3 +17,17 @@ def after_store_call(monkeypatch, method: str, then):
 
     monkeypatch.setattr(MlflowStore, method, call_then)
     return real
+
+
+def fitted_folds(monkeypatch) -> list[list[int]]:
+    """The fold indices each call of the runner's `evaluate` was asked to fit, call by call."""
+    from mrbench import runner
+
+    calls, real = [], runner.evaluate
+
+    def spy(make_estimator, X, y, folds, **kwargs):
+        calls.append([f.index for f in folds])
+        return real(make_estimator, X, y, folds, **kwargs)
+
+    monkeypatch.setattr(runner, "evaluate", spy)
+    return calls

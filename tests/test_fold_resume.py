@@ -5,15 +5,14 @@ import json
 
 import numpy as np
 import pytest
-from mlflow.entities import ViewType
 from mlflow.tracking import MlflowClient
 
 from mrbench import fold_resume, runner
 from mrbench.evaluation import FoldRecord
 from mrbench.mlflow_store import KEPT_FROM_TAG, MlflowStore
 from mrbench.protocols import Fold
-from store_faults import after_store_call
-from stored_runs import grid_points
+from store_faults import after_store_call, fitted_folds
+from stored_runs import fold_runs, grid_points
 
 
 def _fold(index=0):
@@ -75,37 +74,19 @@ def _ctrl_c():
     raise KeyboardInterrupt
 
 
-def _fitted_folds(monkeypatch):
-    """The folds each call of the runner's `evaluate` was asked to fit."""
-    calls, real = [], runner.evaluate
-
-    def spy(make_estimator, X, y, folds, **kwargs):
-        calls.append([f.index for f in folds])
-        return real(make_estimator, X, y, folds, **kwargs)
-
-    monkeypatch.setattr(runner, "evaluate", spy)
-    return calls
-
-
-def _children(uri, run_id):
-    c = MlflowClient(uri)
-    exp = c.get_experiment_by_name("mrbench")
-    return c.search_runs([exp.experiment_id], f"tags.`mlflow.parentRunId` = '{run_id}'", run_view_type=ViewType.ALL)
-
-
 def test_a_rerun_fits_only_the_folds_the_killed_attempt_left(store, make_cfg, monkeypatch):
     real = after_store_call(monkeypatch, "record_fold", _ctrl_c)  # the first fold is recorded, then Ctrl-C
     with pytest.raises(KeyboardInterrupt):
         runner.run(make_cfg("model=svm", "fold_jobs=1", "force=true"), model_name="svm")
     monkeypatch.setattr(MlflowStore, "record_fold", real)
     killed = next(r for r in grid_points(store) if r.info.status == "KILLED")
-    calls = _fitted_folds(monkeypatch)
+    calls = fitted_folds(monkeypatch)
     again = runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm")
     first = runner.run(make_cfg("model=svm", "fold_jobs=1", "force=true"), model_name="svm")  # every fold fitted here
     (one, two), (fitted,) = calls[1], calls[0]
     assert fitted == two, "the fold the killed attempt had completed was fitted again"
     assert again.accuracies == first.accuracies and len(again.accuracies) == 2, "force=true keeps nothing"
-    kids = {int(r.data.tags["fold"]): r for r in _children(store, again.run_id)}
+    kids = {int(r.data.tags["fold"]): r for r in fold_runs(store, again.run_id)}
     assert kids[one].data.tags[KEPT_FROM_TAG] == killed.info.run_id and KEPT_FROM_TAG not in kids[two].data.tags
 
 
@@ -115,12 +96,12 @@ def test_a_tampered_fold_file_is_fitted_again(store, make_cfg, monkeypatch, tmp_
         runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm")
     monkeypatch.setattr(MlflowStore, "record_fold", real)
     (killed,) = grid_points(store)
-    (child,) = _children(store, killed.info.run_id)
+    (child,) = fold_runs(store, killed.info.run_id)
     c = MlflowClient(store)
     data = json.loads(open(c.download_artifacts(child.info.run_id, fold_resume.FILE, str(tmp_path))).read())
     data["accuracy"] = 1.0 if data["accuracy"] < 1.0 else 0.0
     c.log_dict(child.info.run_id, data, fold_resume.FILE)
-    calls = _fitted_folds(monkeypatch)
+    calls = fitted_folds(monkeypatch)
     runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm")
     assert len(calls) == 1 and len(calls[0]) == 2, "a fold whose file was altered was kept"
 

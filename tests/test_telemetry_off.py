@@ -35,3 +35,15 @@ def test_importing_mrbench_turns_it_off(tmp_path, module):
 
 def test_the_users_choice_stands(tmp_path):
     assert _disabled(tmp_path, "import mrbench.tracking", MLFLOW_DISABLE_TELEMETRY="false") == "False"
+
+
+BAR = ("import mlflow.environment_variables as e; print(e.MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR.get())")
+
+
+@pytest.mark.parametrize("env, shown", [({}, "False"), ({"MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR": "true"}, "True")])
+def test_artifact_progress_bars_are_off_unless_the_user_wants_them(tmp_path, env, shown):
+    bare = {"PATH": os.environ["PATH"], "HOME": str(tmp_path), **env}
+    out = subprocess.run([sys.executable, "-c", f"import mrbench.mlflow_store; {BAR}"], env=bare, cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == shown
