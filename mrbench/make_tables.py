@@ -155,10 +155,10 @@ def pending_groups(table: int, points: list, store) -> tuple[int, int, list[tupl
 def _eta(groups: list[tuple[list[str], list]], workers: int, runs_for) -> Eta:
     """`tables_eta`'s estimate of these sweeps from `runs_for` (`tables_eta.store_runs`); an
     estimate that fails is no estimate, never a stop."""
-    from mrbench.cpu import cpu_summary
+    from mrbench.provenance import cpu_description
 
     try:
-        return sweeps_eta([pts for _, pts in groups], workers, runs_for, cpu_summary())
+        return sweeps_eta([pts for _, pts in groups], workers, runs_for, cpu_description())
     except Exception:
         return Eta(n_points=sum(len(pts) for _, pts in groups))
 

@@ -52,6 +52,28 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def cpu_description() -> str:
+    """The CPU a grid point's times were measured on (its `machine.cpu` tag, and what time
+    estimates match runs by): the model name, its family and model numbers, and the bf16 path,
+    e.g. 'AMD EPYC (family 23 model 1) [none]'. A virtual machine's model name alone ('AMD EPYC')
+    covers CPU generations whose float32 speeds differ several times."""
+    from mrbench.cpu import bf16_path, model_name
+
+    ids = {}
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            field, _, value = line.partition(":")
+            if field.strip() in ("cpu family", "model") and field.strip() not in ids:
+                ids[field.strip()] = value.strip()
+            if len(ids) == 2:
+                break
+    except OSError:
+        pass
+    numbers = f" (family {ids['cpu family']} model {ids['model']})" if len(ids) == 2 else ""
+    return f"{model_name()}{numbers} [{bf16_path()}]"
+
+
 def device_description(device: str = "auto") -> str:
     import torch
 

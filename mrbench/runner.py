@@ -257,7 +257,7 @@ def _tags(cfg, model_name, key, windows, groups, y) -> dict[str, str]:
         "data.n_objects": str(len(np.unique(groups))), "data.n_touches": str(len(y)),
         "code.version": code_key(target), "git.commit": provenance.git_commit(),
         "device": provenance.device_description(cfg.device),
-        tracking.CPU_TAG: cpu_summary(),
+        tracking.CPU_TAG: provenance.cpu_description(),
         "noise.source": provenance.noise_source(cfg.device),
         **{f"versions.{k}": v for k, v in provenance.package_versions().items()},
     }
@@ -292,7 +292,7 @@ def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: i
     try:
         runs = store.finished_fold_times({"model": model_name, "profile": cfg.profile.name})  # every protocol
         guess = time_estimate.estimate(runs, width, labels, n_folds, workers, protocol=cfg.protocol.name,
-                                       cpu=cpu_summary(), precision=time_estimate.precision_of_config(cfg))
+                                       cpu=provenance.cpu_description(), precision=time_estimate.precision_of_config(cfg))
     except Exception:  # an estimate is a nicety; never a reason to stop
         guess = None
     return f"{what}; {time_estimate.describe(guess, workers)}"

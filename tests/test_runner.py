@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -400,8 +401,9 @@ def test_a_run_says_what_it_loads_and_plans_before_the_work(store, make_cfg, mon
     runner.run(make_cfg("model=svm", "labeled_pct=50", "protocol=loo"), model_name="svm", progress_stream=out)
     assert "from 3 finished run(s) in the store, per fold as under kfold6" in out.getvalue()
     assert "other CPUs" not in out.getvalue()  # all measured here
-    here = runner.cpu_summary()
-    monkeypatch.setattr(runner, "cpu_summary", lambda: "Another CPU [amx]")  # the same store on another machine
+    here = runner.provenance.cpu_description()
+    assert re.fullmatch(r".+ \(family \d+ model \d+\) \[(amx|avx512_bf16|none)\]", here), here
+    monkeypatch.setattr(runner.provenance, "cpu_description", lambda: "Another CPU [amx]")  # the store elsewhere
     out = io.StringIO()
     runner.run(make_cfg("model=svm", "labeled_pct=50", "seed=2"), model_name="svm", progress_stream=out)
     assert f"; measured on other CPUs ({here}): this one may take another time)" in out.getvalue()
