@@ -245,31 +245,43 @@ class Entry:
     cfg: object = field(repr=False, default=None)
 
 
+def read_json(path: Path, fail) -> object:
+    """A published file's JSON, at most `MAX_BYTES`; `fail(problem)` makes the error raised."""
+    try:
+        if path.stat().st_size > MAX_BYTES:
+            raise fail(f"larger than {MAX_BYTES // 2**20} MiB")
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise fail(f"not a readable JSON file ({type(exc).__name__}: {str(exc)[:120]})") from None
+
+
+def grid_point_header(obj, path: Path, fail, fmt: int, what: str) -> tuple[str, str, dict, dict]:
+    """(key, run_name, tags, params) of a file describing one grid point's run, checked: its
+    format, a key equal to the file name, string tags and params that name the key and run kind."""
+    if not isinstance(obj, dict) or obj.get("format") != fmt:
+        raise fail(f"not {what} of format {fmt}")
+    key, name = obj.get("key"), obj.get("run_name")
+    if not isinstance(key, str) or not _KEY.match(key) or path.stem != key:
+        raise fail("its key must be 24 hex digits and equal the file name")
+    if not isinstance(name, str):
+        raise fail("run_name must be a string")
+    tags, params = _strings(path, obj.get("tags"), "tags"), _strings(path, obj.get("params"), "params")
+    if tags.get("mrbench.key") != key or tags.get("mrbench.run_kind") != "grid_point":
+        raise fail("its tags must name this key and run kind grid_point")
+    return key, name, tags, params
+
+
 def read_entry(path: Path) -> Entry:
     """Parse and check one published file; raises `PublishedError` naming the problem."""
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_BYTES:
-            raise _fail(path, f"larger than {MAX_BYTES // 2**20} MiB")
-        obj = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise _fail(path, f"not a readable JSON file ({type(exc).__name__}: {str(exc)[:120]})") from None
-    return entry_from(obj, path)
+    return entry_from(read_json(path, lambda problem: _fail(path, problem)), path)
 
 
 def entry_from(obj, path: Path) -> Entry:
     """Check one parsed entry (a file's JSON, or what `export` is about to write to `path`)."""
     path = Path(path)
-    if not isinstance(obj, dict) or obj.get("format") != FORMAT:
-        raise _fail(path, f"not a published grid point of format {FORMAT}")
-    key, name = obj.get("key"), obj.get("run_name")
-    if not isinstance(key, str) or not _KEY.match(key) or path.stem != key:
-        raise _fail(path, "its key must be 24 hex digits and equal the file name")
-    if not isinstance(name, str):
-        raise _fail(path, "run_name must be a string")
-    tags, params = _strings(path, obj.get("tags"), "tags"), _strings(path, obj.get("params"), "params")
-    if tags.get("mrbench.key") != key or tags.get("mrbench.run_kind") != "grid_point":
-        raise _fail(path, "its tags must name this key and run kind grid_point")
+    key, name, tags, params = grid_point_header(obj, path, lambda problem: _fail(path, problem), FORMAT,
+                                                "a published grid point")
     metrics = _metrics(path, obj.get("metrics"), "metrics")
     arts = obj.get("artifacts")
     if not isinstance(arts, dict) or set(arts) - set(ARTIFACTS) or "config.yaml" not in arts \
@@ -445,9 +457,7 @@ def restore(store, folder: Path, log=print, curves: bool = True, folds: bool = T
             continue
         summary.restored += 1
     if folds:  # a throw-away store for the report has no use for unfinished points' folds
-        pending = [p.stem for p in published_folds.folder_of(folder).glob("*.json")] \
-            if published_folds.folder_of(folder).is_dir() else []
-        summary.unfinished, refused = published_folds.restore(store, folder, set(store.finished_runs(pending)))
+        summary.unfinished, refused = published_folds.restore(store, folder)
         summary.invalid += refused
     if not (files or summary.unfinished or summary.invalid):
         return summary  # nothing published here

@@ -104,28 +104,14 @@ def export(client, experiment_id: str, profile: str, source: str, out: Path, fin
 # -- reading a file (untrusted input) ---------------------------------------------------------------
 def read(path: Path) -> dict:
     """One checked file: key, run_name, tags, params, folds; raises `PublishedError`."""
-    from mrbench.published import _KEY, MAX_BYTES, PublishedError, _kept_tags, _metrics, _strings
+    from mrbench.published import PublishedError, _kept_tags, _metrics, _strings, grid_point_header, read_json
 
     def fail(problem: str) -> PublishedError:
         return PublishedError(f"{path}: {problem}. Delete the file (those folds are then fitted again) or "
                               "export it again from the store that ran them (python -m mrbench.published export)")
 
-    try:
-        if path.stat().st_size > MAX_BYTES:
-            raise fail(f"larger than {MAX_BYTES // 2**20} MiB")
-        obj = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise fail(f"not a readable JSON file ({type(exc).__name__}: {str(exc)[:120]})") from None
-    if not isinstance(obj, dict) or obj.get("format") != FILE_FORMAT:
-        raise fail(f"not an unfinished grid point's folds of format {FILE_FORMAT}")
-    key, name = obj.get("key"), obj.get("run_name")
-    if not isinstance(key, str) or not _KEY.match(key) or path.stem != key:
-        raise fail("its key must be 24 hex digits and equal the file name")
-    if not isinstance(name, str):
-        raise fail("run_name must be a string")
-    tags, params = _strings(path, obj.get("tags"), "tags"), _strings(path, obj.get("params"), "params")
-    if tags.get("mrbench.key") != key or tags.get("mrbench.run_kind") != "grid_point":
-        raise fail("its tags must name this key and run kind grid_point")
+    obj = read_json(path, fail)
+    key, name, tags, params = grid_point_header(obj, path, fail, FILE_FORMAT, "an unfinished grid point's folds")
     folds = obj.get("folds")
     if not isinstance(folds, list) or not folds:
         raise fail("folds must be a non-empty list")
@@ -178,16 +164,18 @@ def _log_attempt(store, entry: dict, origin: str) -> None:
         tracking.end_run(parent, "KILLED", f"completed folds restored from {origin}; the point is unfinished")
 
 
-def restore(store, folder: Path, finished_keys: set[str]) -> tuple[int, list[str]]:
+def restore(store, folder: Path) -> tuple[int, list[str]]:
     """Log each valid file of `<folder>/unfinished/` whose key has no finished run as a killed
     attempt holding its completed folds (once per file content). Returns (how many logged, the
     problems of the files refused)."""
     from mrbench.published import PublishedError
 
     sub = folder_of(folder)
+    files = sorted(sub.glob("*.json")) if sub.is_dir() else []
+    finished = store.finished_runs([p.stem for p in files])
     logged, invalid = 0, []
-    for path in sorted(sub.glob("*.json")) if sub.is_dir() else []:
-        if path.stem in finished_keys or (Path(folder) / path.name).exists():
+    for path in files:
+        if path.stem in finished or (Path(folder) / path.name).exists():
             continue
         try:
             entry = read(path)
