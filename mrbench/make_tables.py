@@ -16,7 +16,7 @@ import time
 
 from mrbench import overrides as overrides_of
 from mrbench.interrupts import STOPPED
-from mrbench.tables_eta import Eta, launcher_workers, store_runs, sweeps_eta
+from mrbench.tables_eta import Eta, launcher_workers, store_completed, store_runs, sweeps_eta
 
 
 STOP_GRACE_S = 10.0  # a sweep that had the terminal's Ctrl-C too gets this long to record its point KILLED
@@ -152,13 +152,14 @@ def pending_groups(table: int, points: list, store) -> tuple[int, int, list[tupl
     return len(points), len(points) - len(pending), grid.block_groups(pending, points)
 
 
-def _eta(groups: list[tuple[list[str], list]], workers: int, runs_for) -> Eta:
-    """`tables_eta`'s estimate of these sweeps from `runs_for` (`tables_eta.store_runs`); an
-    estimate that fails is no estimate, never a stop."""
+def _eta(groups: list[tuple[list[str], list]], workers: int, runs_for, done: dict | None = None) -> Eta:
+    """`tables_eta`'s estimate of these sweeps from `runs_for` (`tables_eta.store_runs`) and the
+    resumed points' completed folds (`tables_eta.store_completed`); an estimate that fails is no
+    estimate, never a stop."""
     from mrbench.provenance import cpu_description
 
     try:
-        return sweeps_eta([pts for _, pts in groups], workers, runs_for, cpu_description())
+        return sweeps_eta([pts for _, pts in groups], workers, runs_for, cpu_description(), done)
     except Exception:
         return Eta(n_points=sum(len(pts) for _, pts in groups))
 
@@ -233,18 +234,21 @@ def main(argv: list[str] | None = None) -> int:
     workers = launcher_workers(extra)
     plans = {t: pending_groups(t, points[t], store) for t in tables}
     runs_now = store_runs(store)  # one query per model and profile for the whole first estimate
-    etas = {t: _eta(plans[t][2], workers, runs_now) for t in tables}
+    done_now = store_completed(store, [p for t in tables for _, pts in plans[t][2] for p in pts])
+    etas = {t: _eta(plans[t][2], workers, runs_now, done_now) for t in tables}
     if tables:
         n_all, done_all = sum(p[0] for p in plans.values()), sum(p[1] for p in plans.values())
         print(f"== make tables: {len(tables)} table(s), {n_all} grid points, {done_all} already finished, "
               f"{n_all - done_all} to run; {sum(etas.values(), Eta()).describe()} with {workers} point(s) at a time "
-              "(from the finished runs in the store; each point's own estimate and epoch ETA follow)", flush=True)
+              "(from the finished runs in the store and the folds unfinished attempts completed; each point's own "
+              "estimate and epoch ETA follow)", flush=True)
     t0 = time.perf_counter()
     failures: dict[int, list[str]] = {}
     for i, table in enumerate(tables):
         if i:  # asked again: other workers may have finished points since
             plans[table] = pending_groups(table, points[table], store)
-            etas[table] = _eta(plans[table][2], workers, store_runs(store))
+            etas[table] = _eta(plans[table][2], workers, store_runs(store),
+                               store_completed(store, [p for _, pts in plans[table][2] for p in pts]))
         n, done, groups = plans[table]
         left = sum((etas[t] for t in tables[i:]), Eta())
         ahead = f", all tables left: {left.describe(lead='')}" if i + 1 < len(tables) else ""

@@ -284,6 +284,36 @@ class MlflowStore:
                     found.append((parent.info.run_id, data))
         return found
 
+    def completed_folds(self, keys: list[str], max_attempts: int = 10) -> dict[str, list]:
+        """{key: its `time_estimate.CompletedFold`s} for those of `keys` whose earlier, unfinished
+        (killed or failed) attempts completed folds: seconds and CPU per fold, one per fold, the
+        newest attempt's, for a resumed point's time estimate. One query for the attempts, one
+        per attempt found; fold runs' metrics only (no file is read)."""
+        from mrbench.time_estimate import CompletedFold
+
+        c, wanted = tracking.client(), {k for k in keys if k}
+        attempts: dict[str, list] = {}
+        if wanted:
+            for r in c.search_runs([self.experiment_id], f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and "
+                                   "attributes.status != 'FINISHED'", run_view_type=ViewType.ACTIVE_ONLY,
+                                   max_results=50000, order_by=["attributes.start_time DESC"]):
+                key = r.data.tags.get(tracking.KEY_TAG)
+                if key in wanted and r.info.status in ("KILLED", "FAILED"):
+                    attempts.setdefault(key, []).append(r)
+        out: dict[str, list] = {}
+        for key, tries in attempts.items():
+            found: dict[int, CompletedFold] = {}
+            for parent in tries[:max_attempts]:  # newest first
+                cpu = parent.data.tags.get(tracking.CPU_TAG, "")
+                for kid in c.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
+                                         run_view_type=ViewType.ACTIVE_ONLY, max_results=5000):
+                    m, fold = kid.data.metrics, kid.data.tags.get("fold", "")
+                    if fold.isdigit() and "fit_time" in m and int(fold) not in found:
+                        found[int(fold)] = CompletedFold(int(fold), m["fit_time"] + m.get("predict_time", 0.0), cpu)
+            if found:
+                out[key] = sorted(found.values(), key=lambda d: d.fold)
+        return out
+
     def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
         tracking.log_metrics(claim.run_id, metrics)
         c = tracking.client()

@@ -74,6 +74,11 @@ class ResultsStore(Protocol):
         """(run id, fold detail) of folds that unfinished earlier attempts at `key` completed,
         newest first (optional: a store without it makes every rerun fit every fold)."""
 
+    def completed_folds(self, keys: list[str]) -> dict[str, list]:
+        """{key: seconds and CPU of each fold its unfinished earlier attempts completed}
+        (`time_estimate.CompletedFold`s) for those of `keys` that have any (optional: without it
+        a resumed point is estimated from other runs only)."""
+
     def finish(self, claim: Claim, metrics: dict[str, float], artifacts: list[Path]) -> None:
         """Close the claim as FINISHED with summary metrics and artifact files."""
 

@@ -284,17 +284,25 @@ def _data_words(cfg: DictConfig) -> str:
     return f"files in {cfg.data.root}"
 
 
-def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: int, store) -> str:
-    """What is about to run, and how long it should take (from earlier runs in the store)."""
+def _plan(cfg: DictConfig, model_name: str, n_folds: int, width: int, workers: int, store,
+          key: str = "", kept=()) -> str:
+    """What is about to run, and how long it should take: from the folds `kept` from this key's
+    unfinished attempts where they were timed on this CPU, else from other finished runs in the store."""
     what = (f"profile {cfg.profile.name}: {n_folds} fold(s) of {model_name} on {cfg.modality.name} "
             f"({width:,} features), {cfg.protocol.name}")
     labels = time_estimate.labels_of_config(cfg)
+    cpu = provenance.cpu_description()
     try:
         runs = store.finished_fold_times({"model": model_name, "profile": cfg.profile.name})  # every protocol
         guess = time_estimate.estimate(runs, width, labels, n_folds, workers, protocol=cfg.protocol.name,
-                                       cpu=provenance.cpu_description(), precision=time_estimate.precision_of_config(cfg))
+                                       cpu=cpu, precision=time_estimate.precision_of_config(cfg))
     except Exception:  # an estimate is a nicety; never a reason to stop
         guess = None
+    try:
+        done = [d for d in store.completed_folds([key]).get(key, []) if d.fold in kept] if kept else []
+        guess = time_estimate.best(time_estimate.from_completed(done, n_folds, workers, cpu), guess)
+    except Exception:
+        pass
     return f"{what}; {time_estimate.describe(guess, workers)}"
 
 
@@ -320,7 +328,7 @@ def _evaluate_and_record(cfg, model_name, probe, X, y, folds, claim, store, prog
     jobs = 1 if batch else parallel_folds(probe, cfg.fold_jobs, len(todo))
     if jobs > 1 and str(cfg.fold_jobs) == "auto" and len(y) < POOL_MIN_TOUCHES:
         jobs = 1  # each pool worker is a fresh interpreter: seconds of imports for folds that fit in less
-    _say(progress_stream, _plan(cfg, model_name, len(todo), X.shape[1], jobs, store))
+    _say(progress_stream, _plan(cfg, model_name, len(todo), X.shape[1], jobs, store, claim.key, set(kept)))
     progress = Progress(claim.name, len(todo), stream=progress_stream, numbers=[number[f.index] for f in todo],
                         total=len(folds), stacked=batch)
     progress.start()

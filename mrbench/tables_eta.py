@@ -2,7 +2,9 @@
 
 A quick `make tables` is a job of hours to days, so it says up front what is left: every pending
 grid point gets the runner's own first estimate (`time_estimate.estimate` over the store's
-finished runs of its model and profile, this CPU's runs first: published points count too), the
+finished runs of its model and profile, this CPU's runs first: published points count too; a point
+resumed from an unfinished attempt counts only its folds left, timed by the folds that attempt
+completed where they ran on this CPU: `time_estimate.best`), the
 points of each sweep are dealt, in the sweep's order, to whichever of the launcher's workers is
 free first (as joblib hands them out), and sweeps and tables run one after another. A point no
 finished run can estimate is counted, never guessed. It is a first figure: each point's plan line
@@ -84,16 +86,19 @@ def fold_workers(cfg) -> int:
     return max(1, int(choice)) if choice.isdigit() else 1
 
 
-def point_estimate(point, runs: list, cpu: str) -> time_estimate.Estimate | None:
-    """The runner's first estimate for one grid point (`grid.GridPoint`), from `runs`."""
+def point_estimate(point, runs: list, cpu: str, done: list = ()) -> time_estimate.Estimate | None:
+    """The runner's first estimate for one grid point (`grid.GridPoint`), from `runs` and the
+    folds its unfinished attempts completed (`done`: `time_estimate.CompletedFold`s)."""
     cfg = point.cfg
     folds = n_folds(cfg)
     if folds is None:
         return None
+    left = max(0, folds - len(done))
     width = time_estimate.feature_width(cfg.modality.name, float(cfg.ft_seconds), float(cfg.mic_seconds))
     labels = time_estimate.labels_of_config(cfg)
-    return time_estimate.estimate(runs, width, labels, folds, fold_workers(cfg), protocol=cfg.protocol.name,
-                                  cpu=cpu, precision=time_estimate.precision_of_config(cfg))
+    siblings = time_estimate.estimate(runs, width, labels, left, fold_workers(cfg), protocol=cfg.protocol.name,
+                                      cpu=cpu, precision=time_estimate.precision_of_config(cfg))
+    return time_estimate.best(time_estimate.from_completed(list(done), left, fold_workers(cfg), cpu), siblings)
 
 
 def makespan(minutes: list[float], workers: int) -> float:
@@ -104,16 +109,28 @@ def makespan(minutes: list[float], workers: int) -> float:
     return max(free_at)
 
 
-def sweeps_eta(groups: list[list], workers: int, runs_for: Callable[[str, str], list], cpu: str) -> Eta:
-    """The estimate for sweeps run one after another, each a list of grid points for `workers`.
-    A point without an estimate takes no worker time here (so a sweep with some is a floor)."""
-    total = Eta()
+def sweeps_eta(groups: list[list], workers: int, runs_for: Callable[[str, str], list], cpu: str,
+               done: dict[str, list] | None = None) -> Eta:
+    """The estimate for sweeps run one after another, each a list of grid points for `workers`;
+    `done`: {key: completed folds} of resumed points. A point without an estimate takes no
+    worker time here (so a sweep with some is a floor)."""
+    total, done = Eta(), done or {}
     for points in groups:
-        found = [point_estimate(p, runs_for(p.model_name, str(p.cfg.profile.name)), cpu) for p in points]
+        found = [point_estimate(p, runs_for(p.model_name, str(p.cfg.profile.name)), cpu, done.get(p.key, []))
+                 for p in points]
         known = [e for e in found if e is not None]
         total = total + Eta(makespan([e.minutes for e in known], workers), len(points), len(known),
                             any(e.other_cpus for e in known))
     return total
+
+
+def store_completed(store, points: list) -> dict[str, list]:
+    """{key: completed folds} of those `points` that resume an unfinished attempt, from one store
+    query (`completed_folds`); a store that cannot say gives none."""
+    try:
+        return store.completed_folds([p.key for p in points if p.key])
+    except Exception:
+        return {}
 
 
 def store_runs(store) -> Callable[[str, str], list]:

@@ -13,6 +13,10 @@ an upper bound). A protocol's first cell at new labels (table 3's first 1 % poin
 (6-fold); a protocol's very first cell takes another protocol's time per fold at its labels. It is
 a rough first figure: the epoch ETA replaces it after one epoch.
 
+A point resumed from an unfinished attempt has better evidence: the folds that attempt completed
+ran this very key (width, labels, epochs, precision), so their seconds per fold, measured on this
+CPU, come before any sibling's (`from_completed`, `best`).
+
 Times are of the CPU that measured them (published points come from many machines, and one
 2-core CPU can be twice as fast as another): runs measured on this CPU are used when they give an
 estimate, and an estimate from other CPUs names them. The same holds for the model's arithmetic
@@ -84,6 +88,15 @@ class Estimate:
     how: str = ""  # "" for runs of the same width, else how their times were carried over
     other_cpus: tuple[str, ...] = ()  # other CPUs whose runs it draws on (this CPU's alone gave none)
     other_precisions: tuple[str, ...] = ()  # precisions it draws on (this point's alone gave none)
+    own_folds: bool = False  # from the point's own completed folds (n_runs counts them), not other runs
+
+
+@dataclass(frozen=True)
+class CompletedFold:
+    """A fold that an unfinished earlier attempt at the same key completed (`MlflowStore.completed_folds`)."""
+    fold: int  # the fold's index in the protocol
+    seconds: float  # fit and predict
+    cpu: str = ""  # the attempt's `machine.cpu` tag
 
 
 def from_run(metrics: dict[str, float], params: dict[str, str], cpu: str = "") -> FinishedRun | None:
@@ -203,12 +216,39 @@ def _estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wo
     return Estimate(per_fold * rounds / 60, n_runs, how)
 
 
+def from_completed(done: list[CompletedFold], n_folds: int, workers: int = 1, cpu: str = "") -> Estimate | None:
+    """Minutes for `n_folds` more folds in rounds of `workers`, at the mean time of the folds the
+    point's earlier attempts completed: those measured on `cpu` if there are any, else all (the
+    estimate then names their CPUs). None without any."""
+    mine = [d for d in done if d.cpu == cpu] if cpu else []
+    used = mine or list(done)
+    if not used:
+        return None
+    per_fold = float(np.mean([d.seconds for d in used]))
+    rounds = ceil(n_folds / max(1, min(workers, n_folds))) if n_folds else 0
+    others = () if mine or not cpu else tuple(sorted({d.cpu or "an unrecorded CPU" for d in used}))
+    return Estimate(per_fold * rounds / 60, len(used), other_cpus=others, own_folds=True)
+
+
+def best(own: Estimate | None, siblings: Estimate | None) -> Estimate | None:
+    """The better of a point's estimate from its own completed folds and the one from other finished
+    runs: its own folds where they were measured on this CPU, else the siblings' where theirs were,
+    else its own folds (the same key on another CPU), else the siblings'."""
+    for e in (own, siblings):
+        if e is not None and not e.other_cpus:
+            return e
+    return own if own is not None else siblings
+
+
 def describe(e: Estimate | None, workers: int) -> str:
     """The words after the plan, e.g. 'estimated 58.0 min (from 1 finished run(s) ...)'; seconds
     under a minute."""
     if e is None:
         return "no estimate yet (no finished run of this model, profile and labels in the store)"
-    source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
+    if e.own_folds:
+        source = f"{e.n_runs} fold(s) its unfinished earlier attempt(s) completed"
+    else:
+        source = f"{e.n_runs} finished run(s) in the store" + (f", {e.how}" if e.how else "")
     if workers > 1:
         source += f"; {workers} fold workers"
     if e.other_precisions:

@@ -1,6 +1,7 @@
 """A rerun of an interrupted grid point keeps the folds it completed, and only sound ones."""
 from __future__ import annotations
 
+import io
 import json
 
 import numpy as np
@@ -80,8 +81,16 @@ def test_a_rerun_fits_only_the_folds_the_killed_attempt_left(store, make_cfg, mo
         runner.run(make_cfg("model=svm", "fold_jobs=1", "force=true"), model_name="svm")
     monkeypatch.setattr(MlflowStore, "record_fold", real)
     killed = next(r for r in grid_points(store) if r.info.status == "KILLED")
+    key = killed.data.tags["mrbench.key"]
+    (done,) = MlflowStore().completed_folds([key, "no-such-key"])[key]  # what the estimates read
+    (kid,) = fold_runs(store, killed.info.run_id)
+    assert done.fold == int(kid.data.tags["fold"]) and done.cpu == killed.data.tags["machine.cpu"]
+    assert done.seconds == pytest.approx(kid.data.metrics["fit_time"] + kid.data.metrics["predict_time"])
     calls = fitted_folds(monkeypatch)
-    again = runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm")
+    said = io.StringIO()
+    again = runner.run(make_cfg("model=svm", "fold_jobs=1"), model_name="svm", progress_stream=said)
+    assert "1 fold(s) of svm" in said.getvalue() and "from 1 fold(s) its unfinished earlier attempt(s) completed)" \
+        in said.getvalue(), "a resumed point's plan is not timed by the fold it kept"
     first = runner.run(make_cfg("model=svm", "fold_jobs=1", "force=true"), model_name="svm")  # every fold fitted here
     (one, two), (fitted,) = calls[1], calls[0]
     assert fitted == two, "the fold the killed attempt had completed was fitted again"

@@ -7,7 +7,6 @@ test's own Python 3, checks the plumbing without the Python 2.7 environment; the
 import json
 import os
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np

@@ -108,3 +108,20 @@ def test_an_estimate_that_fails_never_stops_make_tables(monkeypatch):
     pts = [object(), object()]
     assert make_tables._eta([([], pts)], 2, runs_for=None) == Eta(n_points=2)
     assert tables_eta.duration(59) == "59 min" and tables_eta.duration(150) == "2.5 h"
+
+
+def test_a_resumed_point_counts_only_its_folds_left_at_its_own_folds_time(make_cfg):
+    from mrbench.cpu import cpu_summary
+    from mrbench.time_estimate import CompletedFold
+
+    here = cpu_summary()
+    runs = [FinishedRun(60.0, feature_width("force_temperature"), "4|None", "kfold6", here)]
+    (plain,) = _gan_points(make_cfg, 4)
+    resumed = grid.GridPoint(plain.overrides, plain.cfg, "gan", "k1")
+    ran = {"k1": [CompletedFold(0, 600.0, here)]}  # one of its 3 folds done, 10 min on this CPU
+    assert sweeps_eta([[resumed]], 1, lambda *a: runs, here, ran).minutes == pytest.approx(2 * 10.0)
+    assert sweeps_eta([[resumed]], 1, lambda *a: runs, here).minutes == pytest.approx(3 * 1.0)  # nothing kept
+    elsewhere = {"k1": [CompletedFold(0, 600.0, "another CPU")]}  # the siblings, timed here, come first
+    assert sweeps_eta([[resumed]], 1, lambda *a: runs, here, elsewhere).minutes == pytest.approx(2 * 1.0)
+    only = sweeps_eta([[resumed]], 1, lambda *a: [], here, elsewhere)  # nothing else: its own folds, named
+    assert only.minutes == pytest.approx(2 * 10.0) and only.other_cpus and only.n_estimated == 1

@@ -6,7 +6,8 @@ import pytest
 from mrbench.data.simulator import simulate
 from mrbench.data.windows import cut_windows
 from mrbench.features import MODALITIES, features
-from mrbench.time_estimate import Estimate, FinishedRun, describe, estimate, feature_width
+from mrbench.time_estimate import (CompletedFold, Estimate, FinishedRun, best, describe, estimate, feature_width,
+                                   from_completed)
 
 
 @pytest.fixture(scope="module")
@@ -154,3 +155,25 @@ def test_this_precisions_runs_come_first_and_an_estimate_from_the_other_says_so(
     # A model without a precision (the SVM) matches every run.
     svm = estimate(runs, 1200, "4|None", n_folds=1, protocol="kfold6")
     assert svm.minutes == pytest.approx(1300 / 3 / 60) and svm.n_runs == 3 and not svm.other_precisions
+
+
+def test_a_resumed_point_is_timed_by_its_own_completed_folds_on_this_cpu_first():
+    done = [CompletedFold(0, 4800.0, "here"), CompletedFold(1, 3000.0, "there"), CompletedFold(2, 5400.0, "here")]
+    mine = from_completed(done, n_folds=2, cpu="here")
+    assert mine == Estimate(2 * 5100.0 / 60, 2, own_folds=True)  # this CPU's two folds, averaged
+    assert from_completed(done, n_folds=3, workers=2, cpu="here").minutes == pytest.approx(2 * 5100.0 / 60)  # 2 rounds
+    assert from_completed(done, n_folds=0, cpu="here").minutes == 0
+    elsewhere = from_completed(done[1:2], n_folds=2, cpu="here")
+    assert elsewhere.minutes == pytest.approx(100.0) and elsewhere.other_cpus == ("there",)
+    assert from_completed([CompletedFold(0, 60.0)], 1, cpu="here").other_cpus == ("an unrecorded CPU",)
+    assert from_completed([], 2, cpu="here") is None
+    assert "from 2 fold(s) its unfinished earlier attempt(s) completed)" in describe(mine, 1)
+
+
+def test_own_folds_and_sibling_runs_are_ranked_by_where_they_were_measured():
+    own_here, own_there = Estimate(160.0, 1, own_folds=True), Estimate(160.0, 1, other_cpus=("x",), own_folds=True)
+    sib_here, sib_there = Estimate(55.0, 29), Estimate(55.0, 29, other_cpus=("x",))
+    assert best(own_here, sib_here) is own_here
+    assert best(own_there, sib_here) is sib_here  # the same key timed elsewhere < siblings timed here
+    assert best(own_there, sib_there) is own_there  # both elsewhere: the same key wins
+    assert best(None, sib_there) is sib_there and best(own_there, None) is own_there and best(None, None) is None
