@@ -30,6 +30,7 @@ LEDGER_TAG = "mrbench.claims_ledger_run"
 KEPT_FROM_TAG = "mrbench.kept_from"  # on a fold run: the earlier attempt whose result it keeps
 CLAIMED_TAG = "mrbench.claim_slot"
 YIELDED = "yielded: another process owns this grid point"
+UNFINISHED = ("KILLED", "FAILED")  # an attempt that ended without a result: its completed folds can be kept
 
 
 def _defaults_for_http() -> None:
@@ -273,12 +274,10 @@ class MlflowStore:
         completed without the point finishing (killed or failed), newest attempt first. A file
         that is missing, too large or not JSON is left out (`fold_resume` checks the rest)."""
         c = tracking.client()
-        attempts = [r for r in tracking.find_runs(self.experiment_id, key)
-                    if r.info.status in ("KILLED", "FAILED")][:max_attempts]
+        attempts = [r for r in tracking.find_runs(self.experiment_id, key) if r.info.status in UNFINISHED][:max_attempts]
         found = []
         for parent in attempts:
-            for kid in c.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
-                                     run_view_type=ViewType.ACTIVE_ONLY, max_results=5000):
+            for kid in tracking.child_runs(self.experiment_id, parent.info.run_id):
                 data = _read_fold_file(c, kid.info.run_id)
                 if data is not None:
                     found.append((parent.info.run_id, data))
@@ -298,15 +297,14 @@ class MlflowStore:
                                    "attributes.status != 'FINISHED'", run_view_type=ViewType.ACTIVE_ONLY,
                                    max_results=50000, order_by=["attributes.start_time DESC"]):
                 key = r.data.tags.get(tracking.KEY_TAG)
-                if key in wanted and r.info.status in ("KILLED", "FAILED"):
+                if key in wanted and r.info.status in UNFINISHED:
                     attempts.setdefault(key, []).append(r)
         out: dict[str, list] = {}
         for key, tries in attempts.items():
             found: dict[int, CompletedFold] = {}
             for parent in tries[:max_attempts]:  # newest first
                 cpu = parent.data.tags.get(tracking.CPU_TAG, "")
-                for kid in c.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
-                                         run_view_type=ViewType.ACTIVE_ONLY, max_results=5000):
+                for kid in tracking.child_runs(self.experiment_id, parent.info.run_id):
                     m, fold = kid.data.metrics, kid.data.tags.get("fold", "")
                     if fold.isdigit() and "fit_time" in m and int(fold) not in found:
                         found[int(fold)] = CompletedFold(int(fold), m["fit_time"] + m.get("predict_time", 0.0), cpu)
@@ -323,9 +321,7 @@ class MlflowStore:
 
     def _close(self, claim: Claim, status: str, reason: str) -> None:
         c = tracking.client()
-        for child in c.search_runs([self.experiment_id],
-                                   filter_string=f"tags.`mlflow.parentRunId` = '{claim.run_id}'",
-                                   run_view_type=ViewType.ACTIVE_ONLY, max_results=5000):
+        for child in tracking.child_runs(self.experiment_id, claim.run_id):
             c.set_terminated(child.info.run_id, status=status)
         tracking.end_run(claim.run_id, status, reason)
 

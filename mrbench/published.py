@@ -80,12 +80,9 @@ def _data_identity(config_text: str) -> str | None:
 
 def entry_of(client, run) -> dict:
     """One finished grid-point run (and its fold runs) as the JSON-ready dict `export` writes."""
-    from mlflow.entities import ViewType
+    from mrbench import tracking
 
-    children = client.search_runs([run.info.experiment_id],
-                                  filter_string=f"tags.`mlflow.parentRunId` = '{run.info.run_id}'",
-                                  run_view_type=ViewType.ACTIVE_ONLY, max_results=5000,
-                                  order_by=["attributes.start_time ASC"])
+    children = tracking.child_runs(run.info.experiment_id, run.info.run_id, oldest_first=True, mlflow_client=client)
     artifacts = {n: t for n in ARTIFACTS if (t := _artifact_text(client, run.info.run_id, n)) is not None}
     if "config.yaml" not in artifacts:
         raise PublishedError(f"run {run.info.run_id} ({run.info.run_name}) has no config.yaml artifact: "

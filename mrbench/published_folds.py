@@ -34,15 +34,11 @@ def folder_of(published_folder: Path) -> Path:
 # -- export ---------------------------------------------------------------------------------------
 def _fold_files(client, parent) -> list[dict]:
     """The fold runs of one attempt that completed (they carry a readable fold.json), oldest first."""
-    from mlflow.entities import ViewType
-
+    from mrbench import tracking
     from mrbench.mlflow_store import _read_fold_file
     from mrbench.published import _histories, _kept_tags
 
-    kids = client.search_runs([parent.info.experiment_id],
-                              filter_string=f"tags.`mlflow.parentRunId` = '{parent.info.run_id}'",
-                              run_view_type=ViewType.ACTIVE_ONLY, max_results=5000,
-                              order_by=["attributes.start_time ASC"])
+    kids = tracking.child_runs(parent.info.experiment_id, parent.info.run_id, oldest_first=True, mlflow_client=client)
     out = []
     for kid in kids:  # a killed attempt's folds are closed as killed too; the fold.json says it completed
         data = _read_fold_file(client, kid.info.run_id)

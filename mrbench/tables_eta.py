@@ -98,7 +98,7 @@ def point_estimate(point, runs: list, cpu: str, done: list = ()) -> time_estimat
     labels = time_estimate.labels_of_config(cfg)
     siblings = time_estimate.estimate(runs, width, labels, left, fold_workers(cfg), protocol=cfg.protocol.name,
                                       cpu=cpu, precision=time_estimate.precision_of_config(cfg))
-    return time_estimate.best(time_estimate.from_completed(list(done), left, fold_workers(cfg), cpu), siblings)
+    return time_estimate.best(time_estimate.from_completed(done, left, fold_workers(cfg), cpu), siblings)
 
 
 def makespan(minutes: list[float], workers: int) -> float:

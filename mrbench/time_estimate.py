@@ -176,11 +176,11 @@ def estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wor
     return _preferring(runs, "precision", precision, "other_precisions", "unrecorded", on_this_cpu)
 
 
-def _preferring(runs: list[FinishedRun], field: str, value: str, names: str, blank: str,
+def _preferring(runs: list, field: str, value: str, names: str, blank: str,
                 compute) -> Estimate | None:
-    """`compute` over the runs whose `field` is `value` where that gives an estimate, else over
-    all of them, with the other values of `field` (a blank one as `blank`) in the estimate's
-    `names`; all runs, nothing named, when `value` is ""."""
+    """`compute` over the runs (or completed folds) whose `field` is `value` where that gives an
+    estimate, else over all of them, with the other values of `field` (a blank one as `blank`) in
+    the estimate's `names`; all runs, nothing named, when `value` is ""."""
     if value:
         found = compute([r for r in runs if getattr(r, field) == value])
         if found is not None:
@@ -212,22 +212,25 @@ def _estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wo
         per_fold, how = _seconds_at(width, by_width)
         how = f"per fold as under {', '.join(others)}" + (f", {how}" if how else "")
         n_runs = len(mine)
-    rounds = ceil(n_folds / max(1, min(workers, n_folds)))
-    return Estimate(per_fold * rounds / 60, n_runs, how)
+    return Estimate(per_fold * _rounds(n_folds, workers) / 60, n_runs, how)
+
+
+def _rounds(n_folds: int, workers: int) -> int:
+    """Rounds of `workers` fold workers that `n_folds` folds take."""
+    return ceil(n_folds / max(1, min(workers, n_folds)))
 
 
 def from_completed(done: list[CompletedFold], n_folds: int, workers: int = 1, cpu: str = "") -> Estimate | None:
     """Minutes for `n_folds` more folds in rounds of `workers`, at the mean time of the folds the
     point's earlier attempts completed: those measured on `cpu` if there are any, else all (the
     estimate then names their CPUs). None without any."""
-    mine = [d for d in done if d.cpu == cpu] if cpu else []
-    used = mine or list(done)
-    if not used:
-        return None
-    per_fold = float(np.mean([d.seconds for d in used]))
-    rounds = ceil(n_folds / max(1, min(workers, n_folds))) if n_folds else 0
-    others = () if mine or not cpu else tuple(sorted({d.cpu or "an unrecorded CPU" for d in used}))
-    return Estimate(per_fold * rounds / 60, len(used), other_cpus=others, own_folds=True)
+    def timed(some: list[CompletedFold]) -> Estimate | None:
+        if not some:
+            return None
+        per_fold = float(np.mean([d.seconds for d in some]))
+        return Estimate(per_fold * _rounds(n_folds, workers) / 60, len(some), own_folds=True)
+
+    return _preferring(list(done), "cpu", cpu, "other_cpus", "an unrecorded CPU", timed)
 
 
 def best(own: Estimate | None, siblings: Estimate | None) -> Estimate | None:

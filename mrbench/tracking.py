@@ -231,6 +231,13 @@ def find_runs(exp_id: str, key: str) -> list:
     )
 
 
+def child_runs(exp_id: str, run_id: str, oldest_first: bool = False, mlflow_client=None) -> list:
+    """The fold runs of one grid-point run (its children), deleted ones left out."""
+    return (mlflow_client or client()).search_runs([exp_id], filter_string=f"tags.`mlflow.parentRunId` = '{run_id}'",
+                                run_view_type=ViewType.ACTIVE_ONLY, max_results=5000,
+                                order_by=["attributes.start_time ASC"] if oldest_first else None)
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -261,12 +268,7 @@ def is_orphaned(run, stale_seconds: float) -> bool:
 def mark_killed(run, reason: str) -> None:
     """Close a run that can no longer finish, and its open children, as KILLED."""
     c = client()
-    children = c.search_runs(
-        [run.info.experiment_id],
-        filter_string=f"tags.`mlflow.parentRunId` = '{run.info.run_id}'",
-        run_view_type=ViewType.ACTIVE_ONLY,
-    )
-    for child in children:  # finished folds too: none of a killed grid point counts
+    for child in child_runs(run.info.experiment_id, run.info.run_id):  # finished folds too: none of a killed grid point counts
         c.set_terminated(child.info.run_id, status="KILLED")
     c.set_tag(run.info.run_id, ERROR_TAG, reason)
     c.set_terminated(run.info.run_id, status="KILLED")
@@ -274,6 +276,6 @@ def mark_killed(run, reason: str) -> None:
 
 __all__ = [
     "RunStatus", "init_store", "experiment_id", "tracking_uri", "client",
-    "flatten", "log_params", "log_metrics", "start_run", "end_run", "find_runs",
+    "flatten", "log_params", "log_metrics", "start_run", "end_run", "find_runs", "child_runs",
     "is_orphaned", "mark_killed", "record_outcome", "read_outcomes",
 ]
