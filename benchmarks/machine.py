@@ -11,11 +11,13 @@ from benchmarks.workers import JEMALLOC
 def machine_info() -> dict:
     import torch
 
-    from mrbench import cpu, fast_noise
+    from mrbench import cpu, fast_noise, provenance
     flags = cpu.flags()
     return {
         "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "cpu": cpu.model_name(), "cores": os.cpu_count(), "torch": torch.__version__,
+        # "cpu" (the model name) is what mrbench.bench_record matches a record by; the
+        # description adds family/model numbers, since a VM's name ("AMD EPYC") spans generations.
+        "cpu": cpu.model_name(), "cpu_description": provenance.cpu_description(), "cores": os.cpu_count(), "torch": torch.__version__,
         "torch_default_threads": torch.get_num_threads(), "python": platform.python_version(),
         "isa": [f for f in ("avx2", "avx512f", "avx512_bf16", "amx_bf16") if f in flags],
         "jemalloc": os.path.exists(JEMALLOC),

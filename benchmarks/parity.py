@@ -201,9 +201,9 @@ def main(argv=None) -> int:
     res = run(a.original, a.model, a.modality, a.labeled_pct, a.seeds, a.epochs, a.cache_dir,
               a.threads, log=lambda s: print(s, flush=True),
               gan_params=parse_params(a.gan_params))
-    from mrbench.cpu import model_name
+    from mrbench.provenance import cpu_description
 
-    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": model_name(),
+    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": cpu_description(),
                       "cores": os.cpu_count(), "seconds": time.time() - t0}
     for k, v in res["summary"].items():
         if isinstance(v, dict):

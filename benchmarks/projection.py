@@ -195,7 +195,7 @@ def main(argv=None) -> int:
     rates = two_process_rates(r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3,
                               r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3,
                               r["mlp_ms_per_iteration_1200"] / 1e3, svm_coef)
-    print(f"bench record {a.bench}: {r['machine']['cpu']}, {r['machine']['date']}; two single-thread processes")
+    print(f"bench record {a.bench}: {r['machine'].get('cpu_description', r['machine']['cpu'])}, {r['machine']['date']}; two single-thread processes")
     for profile in ("quick", "paper"):
         p = project(profile, rates["gan"], rates["mlp"], rates["svm"], workers=2)
         tables = ", ".join(f"table {t} {s / 3600:.1f} h" for t, s in sorted(p["wall_seconds_by_table"].items()))

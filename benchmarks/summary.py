@@ -10,7 +10,7 @@ def _fmt_h(s):
 
 def report(res: dict) -> str:
     m, v = res["machine"], res["variants"]
-    lines = [f"mrbench bench {m['date']}  {m['cpu']}, {m['cores']} cores, torch {m['torch']}, "
+    lines = [f"mrbench bench {m['date']}  {m.get('cpu_description', m['cpu'])}, {m['cores']} cores, torch {m['torch']}, "
              f"device {res['device']}, ISA {'+'.join(m['isa'])}, jemalloc "
              f"{'yes' if m['jemalloc'] else 'no'}, load at start {m['loadavg_at_start']}",
              f"work: {res['flops_per_iteration'] / 1e9:.3f} GFLOP per iteration "

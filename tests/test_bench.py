@@ -126,6 +126,10 @@ def test_bench_smoke_run_writes_every_number(tmp_path, capsys):
     assert "original" not in res  # the original's timing is for paper-sized networks
     assert {"cpu", "cores", "torch", "date"} <= set(res["machine"])
     text = capsys.readouterr().out
+    from mrbench.provenance import cpu_description
+    # the header names the CPU with its family/model numbers, as the runs' machine.cpu tags do
+    assert res["machine"]["cpu_description"] == cpu_description() and any(
+        line.startswith("mrbench bench") and cpu_description() in line for line in text.splitlines())
     assert "speed-up" in text
     assert res["bandwidth"]["gb_per_s"] > 0 and res["bf16_path"] in BF16_PATHS
     for dt in ("float32", "bfloat16"):
