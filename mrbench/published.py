@@ -149,9 +149,10 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
         f"tags.profile = '{profile}' and tags.`data.source` = '{source}'"),
         run_view_type=ViewType.ACTIVE_ONLY, max_results=50000, order_by=["attributes.start_time DESC"])
     newest: dict[str, object] = {}
-    n, stale = 0, []
+    n, stale, restored = 0, [], set()
     for r in runs:
         if RESTORED_TAG in r.data.tags and (out / f"{r.data.tags[tracking.KEY_TAG]}.json").exists():
+            restored.add(r.data.tags[tracking.KEY_TAG])
             n += _add_tables(out / f"{r.data.tags[tracking.KEY_TAG]}.json", r)  # the file is its record
             continue
         newest.setdefault(r.data.tags[tracking.KEY_TAG], r)
@@ -174,8 +175,9 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
             continue
         _write_json(path, obj)
         n += 1
-    log(f"published: {n} grid point(s) written to {out} ({len(newest)} finished in the store for "
-        f"profile={profile} source={source})")
+    log(f"published: {n} grid point(s) written to {out} ({len(newest.keys() | restored)} finished in the store "
+        f"for profile={profile} source={source}, {len(restored - newest.keys())} of them restored from this "
+        "folder and not run again)")
     published_folds.export(client, exp.experiment_id, profile, source, out,
                            {r.data.tags[tracking.KEY_TAG] for r in runs}, log=log)
     if stale:

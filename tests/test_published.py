@@ -222,6 +222,10 @@ def test_the_command_line_exports_and_restores(points, tmp_path, monkeypatch, fr
     fresh_store(tmp_path / "other", monkeypatch)
     assert published.main(["restore", "--profile", "smoke", "--folder", str(folder)]) == 0
     assert "2 restored" in capsys.readouterr().out
+    # exporting the restored store again writes nothing and still counts both points as finished
+    assert published.main(["export", "--profile", "smoke", "--folder", str(folder)]) == 0
+    assert "0 grid point(s) written" in (out := capsys.readouterr().out)
+    assert "(2 finished in the store for profile=smoke source=simulated, 2 of them restored" in out
 
 
 def test_a_study_kept_out_of_the_tables_round_trips_in_its_own_experiment(points, tmp_path, monkeypatch,
