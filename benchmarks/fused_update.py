@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks.machine import cpu_label
 from mrbench import bench_record
 from mrbench.cpu import cpu_summary
 from mrbench.nets import Discriminator, Generator
@@ -119,10 +120,10 @@ def projection(saved_ms: float, bench: Path | None = None) -> str:
         return f"{why}: no projection"
     roof = (record.get("roofline") or {}).get("bfloat16")
     if not roof:
-        return f"the bench record ({record['machine'].get('cpu_description', record['machine']['cpu'])}) has no bf16 roofline: no projection"
+        return f"the bench record ({cpu_label(record['machine'])}) has no bf16 roofline: no projection"
     now, floor = roof["ms_per_iteration"], roof["floor_ms"]
     after = now - saved_ms
-    return (f"projected bf16 step (bench of {record['machine']['date'][:16]} on {record['machine'].get('cpu_description', record['machine']['cpu'])}, "
+    return (f"projected bf16 step (bench of {record['machine']['date'][:16]} on {cpu_label(record['machine'])}, "
             f"bf16 path {record.get('bf16_path')}): {now:.1f} ms now ({now / floor:.2f}x its floor of "
             f"{floor:.1f} ms), {after:.1f} ms with the one-pass update ({after / floor:.2f}x)")
 

@@ -25,3 +25,9 @@ def machine_info() -> dict:
         "loadavg_at_start": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
     }
+
+
+def cpu_label(machine: dict) -> str:
+    """The CPU a record's `machine` entry names for people: its description where the record
+    has one (family/model numbers), else the model name older records kept."""
+    return machine.get("cpu_description", machine["cpu"])

@@ -201,10 +201,12 @@ def main(argv=None) -> int:
     res = run(a.original, a.model, a.modality, a.labeled_pct, a.seeds, a.epochs, a.cache_dir,
               a.threads, log=lambda s: print(s, flush=True),
               gan_params=parse_params(a.gan_params))
+    from benchmarks.machine import cpu_label
+    from mrbench.cpu import model_name
     from mrbench.provenance import cpu_description
 
-    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": cpu_description(),
-                      "cores": os.cpu_count(), "seconds": time.time() - t0}
+    res["machine"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpu": model_name(),
+                      "cpu_description": cpu_description(), "cores": os.cpu_count(), "seconds": time.time() - t0}
     for k, v in res["summary"].items():
         if isinstance(v, dict):
             print(f"{k}: per fold " + " ".join(f"{100 * x:+.2f}" for x in v["per_fold"]))
@@ -217,7 +219,7 @@ def main(argv=None) -> int:
     out = Path(a.output or ROOT / "reports" / f"parity_{a.model}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
-    print(f"wrote {out} ({res['machine']['date']}, {res['machine']['cpu']}, {res['machine']['seconds']:.0f} s)")
+    print(f"wrote {out} ({res['machine']['date']}, {cpu_label(res['machine'])}, {res['machine']['seconds']:.0f} s)")
     return 0
 
 

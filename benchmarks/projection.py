@@ -179,6 +179,7 @@ def main(argv=None) -> int:
     from pathlib import Path
 
     from benchmarks import workers
+    from benchmarks.machine import cpu_label
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks.projection", description=main.__doc__.split("\n")[0])
     ap.add_argument("--bench", default=str(workers.ROOT / "reports" / "bench.json"))
@@ -195,7 +196,7 @@ def main(argv=None) -> int:
     rates = two_process_rates(r["variants"]["optimised_float32"]["ms_per_iteration"] / 1e3,
                               r["throughput_float32"]["two_processes_one_thread_ms_per_model_iter"] / 1e3,
                               r["mlp_ms_per_iteration_1200"] / 1e3, svm_coef)
-    print(f"bench record {a.bench}: {r['machine'].get('cpu_description', r['machine']['cpu'])}, {r['machine']['date']}; two single-thread processes")
+    print(f"bench record {a.bench}: {cpu_label(r['machine'])}, {r['machine']['date']}; two single-thread processes")
     for profile in ("quick", "paper"):
         p = project(profile, rates["gan"], rates["mlp"], rates["svm"], workers=2)
         tables = ", ".join(f"table {t} {s / 3600:.1f} h" for t, s in sorted(p["wall_seconds_by_table"].items()))

@@ -1,6 +1,7 @@
 """The bench's printed report: one line per variant, speed-ups, peaks, projections."""
 from __future__ import annotations
 
+from benchmarks.machine import cpu_label
 from mrbench.bench_record import USEFUL_SPEEDUP, stacking_gain
 
 
@@ -10,7 +11,7 @@ def _fmt_h(s):
 
 def report(res: dict) -> str:
     m, v = res["machine"], res["variants"]
-    lines = [f"mrbench bench {m['date']}  {m.get('cpu_description', m['cpu'])}, {m['cores']} cores, torch {m['torch']}, "
+    lines = [f"mrbench bench {m['date']}  {cpu_label(m)}, {m['cores']} cores, torch {m['torch']}, "
              f"device {res['device']}, ISA {'+'.join(m['isa'])}, jemalloc "
              f"{'yes' if m['jemalloc'] else 'no'}, load at start {m['loadavg_at_start']}",
              f"work: {res['flops_per_iteration'] / 1e9:.3f} GFLOP per iteration "

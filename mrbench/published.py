@@ -148,6 +148,7 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
         f"tags.`{tracking.RUN_KIND_TAG}` = 'grid_point' and attributes.status = 'FINISHED' and "
         f"tags.profile = '{profile}' and tags.`data.source` = '{source}'"),
         run_view_type=ViewType.ACTIVE_ONLY, max_results=50000, order_by=["attributes.start_time DESC"])
+    finished = {r.data.tags[tracking.KEY_TAG] for r in runs}
     newest: dict[str, object] = {}
     n, stale, restored = 0, [], set()
     for r in runs:
@@ -175,11 +176,10 @@ def export(profile: str, source: str, out: Path, experiment: str = "mrbench", lo
             continue
         _write_json(path, obj)
         n += 1
-    log(f"published: {n} grid point(s) written to {out} ({len(newest.keys() | restored)} finished in the store "
+    log(f"published: {n} grid point(s) written to {out} ({len(finished)} finished in the store "
         f"for profile={profile} source={source}, {len(restored - newest.keys())} of them restored from this "
         "folder and not run again)")
-    published_folds.export(client, exp.experiment_id, profile, source, out,
-                           {r.data.tags[tracking.KEY_TAG] for r in runs}, log=log)
+    published_folds.export(client, exp.experiment_id, profile, source, out, finished, log=log)
     if stale:
         log(f"  {len(stale)} not written: made by other code, config or data than this checkout's, or "
             "not restorable (`make tables` reruns them; publish after that)")
