@@ -42,9 +42,10 @@ test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow $(PYTEST_ARGS)
 
 # pdflatex for the tables.tex compile test (Debian's TeX Live, base + recommended: booktabs).
+# The 30 slowest test phases are listed at the end, so every CI log says where the suite's time goes.
 test: $(STAMP) browser
 	@command -v pdflatex >/dev/null 2>&1 || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends texlive-latex-base texlive-latex-recommended >/dev/null)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=30 $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache
