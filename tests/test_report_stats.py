@@ -132,6 +132,19 @@ def test_the_papers_own_numbers_support_its_claims():
     assert set(v["reason"]) == {""} and set(v["n_folds"]) == {"6"}
 
 
+def test_a_resumed_gan_point_counts_the_training_of_its_kept_folds():
+    # A point resumed from 5 kept folds logs the wall time of its last attempt only (one fold).
+    cells, comp, runs = _paper_cells()
+    gan = cells[cells["table"].isin([1, 3, 6]) & (cells["model"] == "gan")]
+    runs["n_folds"], runs["fit_time_mean"] = 6.0, 10.0  # 60 s of folds, 100 s of wall each
+    resumed = gan["run_id"].iloc[0]
+    runs.loc[runs["run_id"] == resumed, ["wall_time", "fit_time_mean"]] = [1_000.0, 1_000.0]
+    [row] = [r for _, r in verdicts(cells, comp, runs, "paper", thresholds={}).iterrows()
+             if "several hours" in r["claim"]]
+    hours = (100.0 * (len(gan) - 1) + 6_000.0) / 3600  # the resumed point's 6 folds, not its 1,000 s
+    assert row["evidence"].startswith(f"{hours:.2f} h for {len(gan)} runs"), row["evidence"]
+
+
 def test_claims_fail_and_go_unmeasured_when_the_numbers_say_so():
     cells, comp, runs = _paper_cells(shift_gan=-20)
     v = _status(verdicts(cells, comp, runs, "quick", thresholds={}))

@@ -272,6 +272,21 @@ def _short_windows(cells):
     return _row(claim, status, ev + " (change from each set's longest window)", paper, pd.concat([ft, mic]))
 
 
+def _gan_seconds(runs: pd.DataFrame) -> pd.Series:
+    """Each point's GAN time: its wall time, or its folds' summed fit time where that is larger.
+
+    A point resumed from the folds an interrupted attempt completed logs only its last attempt's
+    wall time; its folds' fit times (kept ones included) still hold all the training. The GAN fits
+    its folds one after another (or as one batched model, each fold then logging its share), so
+    that sum is never more than the time the point took.
+    """
+    wall = runs["wall_time"].astype(float)
+    if not {"fit_time_mean", "n_folds"} <= set(runs.columns):
+        return wall
+    return pd.Series(np.fmax(wall, runs["fit_time_mean"].astype(float) * runs["n_folds"].astype(float)),
+                     index=runs.index)
+
+
 def _runtime(cells, runs, profile):
     claim = "the GAN runs of tables 1, 3 and 6 take several hours with a GPU"
     used = cells[cells["table"].isin([1, 3, 6]) & (cells["model"] == "gan")]
@@ -279,7 +294,7 @@ def _runtime(cells, runs, profile):
     if measured.empty:
         return _row(claim, "not measured", "no GAN run in tables 1, 3, 6")
     r = runs[runs["run_id"].isin(set(measured["run_id"]))]
-    hours = r["wall_time"].sum() / 3600
+    hours = _gan_seconds(r).sum() / 3600
     devices = ", ".join(sorted(set(r["device"]))) or "unknown device"
     text = f"{hours:.2f} h for {len(r)} runs ({len(measured)} of {len(used)} cells) on {devices}"
     gpu = all(str(d).startswith("cuda") for d in r["device"])
