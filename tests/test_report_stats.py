@@ -143,6 +143,12 @@ def test_a_resumed_gan_point_counts_the_training_of_its_kept_folds():
              if "several hours" in r["claim"]]
     hours = (100.0 * (len(gan) - 1) + 6_000.0) / 3600  # the resumed point's 6 folds, not its 1,000 s
     assert row["evidence"].startswith(f"{hours:.2f} h for {len(gan)} runs"), row["evidence"]
+    # Six folds in two processes at once took half their summed fit time.
+    runs["fold_jobs"] = np.where(runs["run_id"] == resumed, "2", "auto")
+    [row] = [r for _, r in verdicts(cells, comp, runs, "paper", thresholds={}).iterrows()
+             if "several hours" in r["claim"]]
+    hours = (100.0 * (len(gan) - 1) + 3_000.0) / 3600
+    assert row["evidence"].startswith(f"{hours:.2f} h for {len(gan)} runs"), row["evidence"]
 
 
 def test_claims_fail_and_go_unmeasured_when_the_numbers_say_so():

@@ -87,6 +87,7 @@ def _row(run) -> dict:
         "touches_per_object": _float(params.get("data.touches_per_object")),
         "cap_unlabeled_pool": params.get("profile.cap_unlabeled_pool", "False") == "True",
         "n_folds": _float(metrics.get("n_folds", params.get("n_folds"))),
+        "fold_jobs": params.get("fold_jobs", ""),  # "auto", a count, or "" in stores older than the setting
         "accuracy_mean": _float(metrics.get("accuracy_mean")),
         "accuracy_std": _float(metrics.get("accuracy_std")),
         "wall_time": _float(metrics.get("wall_time")), "fit_time_mean": _float(metrics.get("fit_time_mean")),

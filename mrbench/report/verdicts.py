@@ -273,18 +273,20 @@ def _short_windows(cells):
 
 
 def _gan_seconds(runs: pd.DataFrame) -> pd.Series:
-    """Each point's GAN time: its wall time, or its folds' summed fit time where that is larger.
+    """Each point's GAN time: its wall time, or its folds' fit time where that is larger.
 
     A point resumed from the folds an interrupted attempt completed logs only its last attempt's
     wall time; its folds' fit times (kept ones included) still hold all the training. The GAN fits
-    its folds one after another (or as one batched model, each fold then logging its share), so
-    that sum is never more than the time the point took.
+    its folds one after another (or as one batched model, each fold then logging its share) unless
+    `fold_jobs` asked for several processes, so the folds' fit time is their sum over that count.
     """
     wall = runs["wall_time"].astype(float)
     if not {"fit_time_mean", "n_folds"} <= set(runs.columns):
         return wall
-    return pd.Series(np.fmax(wall, runs["fit_time_mean"].astype(float) * runs["n_folds"].astype(float)),
-                     index=runs.index)
+    jobs = runs.get("fold_jobs", pd.Series("", index=runs.index)).astype(str)
+    jobs = pd.to_numeric(jobs.where(jobs.str.isdigit(), "1")).clip(lower=1)
+    folds = runs["fit_time_mean"].astype(float) * runs["n_folds"].astype(float) / jobs
+    return pd.Series(np.fmax(wall, folds), index=runs.index)
 
 
 def _runtime(cells, runs, profile):
