@@ -120,6 +120,10 @@ def _status(v) -> dict:
     return dict(zip(v["claim"], v["status"]))
 
 
+def _evidence(v) -> dict:
+    return dict(zip(v["claim"], v["evidence"]))
+
+
 def _find(v: dict, words: str) -> str:
     [hit] = [s for c, s in v.items() if words in c]
     return hit
@@ -139,16 +143,14 @@ def test_a_resumed_gan_point_counts_the_training_of_its_kept_folds():
     runs["n_folds"], runs["fit_time_mean"] = 6.0, 10.0  # 60 s of folds, 100 s of wall each
     resumed = gan["run_id"].iloc[0]
     runs.loc[runs["run_id"] == resumed, ["wall_time", "fit_time_mean"]] = [1_000.0, 1_000.0]
-    [row] = [r for _, r in verdicts(cells, comp, runs, "paper", thresholds={}).iterrows()
-             if "several hours" in r["claim"]]
+    evidence = _find(_evidence(verdicts(cells, comp, runs, "paper", thresholds={})), "several hours")
     hours = (100.0 * (len(gan) - 1) + 6_000.0) / 3600  # the resumed point's 6 folds, not its 1,000 s
-    assert row["evidence"].startswith(f"{hours:.2f} h for {len(gan)} runs"), row["evidence"]
+    assert evidence.startswith(f"{hours:.2f} h for {len(gan)} runs"), evidence
     # Six folds in two processes at once took half their summed fit time.
     runs["fold_jobs"] = np.where(runs["run_id"] == resumed, "2", "auto")
-    [row] = [r for _, r in verdicts(cells, comp, runs, "paper", thresholds={}).iterrows()
-             if "several hours" in r["claim"]]
+    evidence = _find(_evidence(verdicts(cells, comp, runs, "paper", thresholds={})), "several hours")
     hours = (100.0 * (len(gan) - 1) + 3_000.0) / 3600
-    assert row["evidence"].startswith(f"{hours:.2f} h for {len(gan)} runs"), row["evidence"]
+    assert evidence.startswith(f"{hours:.2f} h for {len(gan)} runs"), evidence
 
 
 def test_claims_fail_and_go_unmeasured_when_the_numbers_say_so():

@@ -286,7 +286,7 @@ def _gan_seconds(runs: pd.DataFrame) -> pd.Series:
     jobs = runs.get("fold_jobs", pd.Series("", index=runs.index)).astype(str)
     jobs = pd.to_numeric(jobs.where(jobs.str.isdigit(), "1")).clip(lower=1)
     folds = runs["fit_time_mean"].astype(float) * runs["n_folds"].astype(float) / jobs
-    return pd.Series(np.fmax(wall, folds), index=runs.index)
+    return np.fmax(wall, folds)  # a Series: NaN on one side takes the other
 
 
 def _runtime(cells, runs, profile):
