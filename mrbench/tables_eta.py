@@ -80,10 +80,8 @@ def n_folds(cfg) -> int | None:
 
 
 def fold_workers(cfg) -> int:
-    """Fold processes per point: `fold_jobs` when it is a number (`make tables` sets 1); `auto`
-    counts as one, which is right for the networks and an upper bound for the baselines."""
-    choice = str(cfg.get("fold_jobs", 1))
-    return max(1, int(choice)) if choice.isdigit() else 1
+    """Fold processes per point (`make tables` sets `fold_jobs=1`): `time_estimate.fold_processes`."""
+    return time_estimate.fold_processes(cfg.get("fold_jobs", 1))
 
 
 def point_estimate(point, runs: list, cpu: str, done: list = ()) -> time_estimate.Estimate | None:

@@ -215,6 +215,14 @@ def _estimate(runs: list[FinishedRun], width: int, labels: str, n_folds: int, wo
     return Estimate(per_fold * _rounds(n_folds, workers) / 60, n_runs, how)
 
 
+def fold_processes(setting) -> int:
+    """Processes a point's folds are fitted in, from its `fold_jobs` setting: the number when it is
+    one; `auto` (or no setting, in older stores) counts as one, which is right for the networks and
+    an upper bound for the baselines."""
+    choice = str(setting)
+    return max(1, int(choice)) if choice.isdigit() else 1
+
+
 def _rounds(n_folds: int, workers: int) -> int:
     """Rounds of `workers` fold workers that `n_folds` folds take."""
     return ceil(n_folds / max(1, min(workers, n_folds)))

@@ -35,6 +35,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from mrbench import time_estimate
+
 TOLERANCE = 2.0
 GAIN_FLOOR = 5.0
 FAR_BELOW = 10.0
@@ -283,8 +285,7 @@ def _gan_seconds(runs: pd.DataFrame) -> pd.Series:
     wall = runs["wall_time"].astype(float)
     if not {"fit_time_mean", "n_folds"} <= set(runs.columns):
         return wall
-    jobs = runs.get("fold_jobs", pd.Series("", index=runs.index)).astype(str)
-    jobs = pd.to_numeric(jobs.where(jobs.str.isdigit(), "1")).clip(lower=1)
+    jobs = runs.get("fold_jobs", pd.Series("", index=runs.index)).map(time_estimate.fold_processes)
     folds = runs["fit_time_mean"].astype(float) * runs["n_folds"].astype(float) / jobs
     return np.fmax(wall, folds)  # a Series: NaN on one side takes the other
 
